@@ -1,0 +1,137 @@
+"""A COCPG stepped at a fixed rate in real time: what the node and the simulator share."""
+
+import math
+from typing import Iterable, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .cycle import locked_cycle
+from .integrate import make_rk4_step
+from .model import joint_angles, joint_velocities, STATE_LIMIT
+from .params import CocpgParams
+
+RATE_MIN_HZ = 1.0      # lowest stepping rate accepted (Hz)
+RATE_MAX_HZ = 100000.0  # highest stepping rate accepted (Hz)
+
+
+def check_state(state: Iterable[float], what: str = 'state') -> Tuple[float, ...]:
+    """Validate a model state: four finite numbers with ``|x_i| <= STATE_LIMIT``."""
+    try:
+        values = tuple(float(v) for v in state)
+    except (TypeError, ValueError):
+        raise ValueError(f'{what} must be 4 numbers (x1, x2, x3, x4), got {state!r}') from None
+    if len(values) != 4:
+        raise ValueError(f'{what} must be 4 numbers (x1, x2, x3, x4), got {len(values)}')
+    for i, v in enumerate(values):
+        if not math.isfinite(v) or abs(v) > STATE_LIMIT:
+            raise ValueError(f'{what}: x{i + 1} = {v!r} is outside the allowed box '
+                             f'[-{STATE_LIMIT:g}, {STATE_LIMIT:g}] (model coordinates)')
+    return values
+
+
+class Generator:
+    """
+    The four-state COCPG advanced by one guarded RK4 step per tick of ``1 / rate_hz`` s.
+
+    Parameters
+    ----------
+    params : CocpgParams
+    rate_hz : float
+        Ticks per second of real time.
+    state : sequence of 4 float, optional
+        Initial state in model coordinates; default: on the locked cycle at ``phase``.
+    phase : float
+        Initial gait phase when ``state`` is not given (0 = right hip maximum flexion).
+
+    Notes
+    -----
+    The model-time step is ``omega * T_cycle / rate_hz``: changing ``omega`` changes only the
+    speed along the cycle, so the phase stays continuous.  Changing a shape parameter keeps
+    the state, which then converges to the new cycle at the rate set by gamma.
+
+    """
+
+    def __init__(self, params: CocpgParams, rate_hz: float,
+                 state: Optional[Sequence[float]] = None, phase: float = 0.0):
+        if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not (
+                RATE_MIN_HZ <= rate_hz <= RATE_MAX_HZ):
+            raise ValueError(f'rate_hz must be a number in [{RATE_MIN_HZ:g}, {RATE_MAX_HZ:g}] '
+                             f'Hz, got {rate_hz!r}')
+        self.rate_hz = float(rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        self.ticks = 0
+        self.guard_events = 0
+        self.faults = 0
+        self._params = None
+        self.set_params(params)
+        if state is None:
+            self.state = self.cycle.state_at(phase)
+        else:
+            self.state = check_state(state, 'initial state')
+
+    @property
+    def params(self) -> CocpgParams:
+        """Return the parameters in force."""
+        return self._params
+
+    def set_params(self, params: CocpgParams) -> None:
+        """Switch to new parameters; the state is kept (no jump in the state)."""
+        if not isinstance(params, CocpgParams):
+            raise TypeError(f'params must be CocpgParams, got {type(params).__name__}')
+        if self._params is None or params.shape != self._params.shape:
+            self.cycle = locked_cycle(params)
+            self._step = make_rk4_step(params.shape)
+        self._params = params
+        h = params.omega * self.cycle.period * self.dt
+        # Sub-steps per tick, fixed per configuration (deterministic): enough that RK4 stays
+        # accurate on the cycle at any rate and omega.  1 at the defaults and 1 kHz.
+        self.substeps = self.cycle.substeps(h)
+        self.h = h / self.substeps
+
+    def step(self) -> bool:
+        """
+        Advance one tick; return False on an integrator fault (the state is then kept).
+
+        A fault (a step that would not be finite) is not expected from any state in the
+        allowed box; it is counted in ``faults`` so that a caller can go to a safe state.
+        """
+        x1, x2, x3, x4 = self.state
+        h = self.h
+        guarded = False
+        for _ in range(self.substeps):
+            x1, x2, x3, x4, taken = self._step(x1, x2, x3, x4, h)
+            if taken == 0.0:
+                self.ticks += 1
+                self.faults += 1
+                return False
+            guarded = guarded or taken != h
+        self.ticks += 1
+        self.guard_events += guarded
+        self.state = (x1, x2, x3, x4)
+        return True
+
+    def derivative(self) -> np.ndarray:
+        """Return ``dy/dt`` (1/s) at the current state."""
+        d = self._step.field(*self.state)
+        return np.asarray(d) * (self.h * self.substeps * self.rate_hz)
+
+    def angles(self) -> np.ndarray:
+        """Return the joint angles in degrees: right hip, left hip, right knee, left knee."""
+        return joint_angles(self.state, self._params)
+
+    def velocities(self) -> np.ndarray:
+        """Return the joint angular velocities in deg/s, same order as :meth:`angles`."""
+        return joint_velocities(self.state, self.derivative(), self._params)
+
+    def phase(self) -> float:
+        """Return the right leg's gait phase in [0, 1) (0 = right hip maximum flexion)."""
+        return self.cycle.phase_of(self.state[0], self.state[1])
+
+    def perturb(self, delta: Sequence[float]) -> None:
+        """Add a pulse ``delta`` (model coordinates) to the state, as in Section 3.1.2."""
+        d = check_state(delta, 'perturbation')
+        self.state = check_state([s + v for s, v in zip(self.state, d)], 'perturbed state')
+
+    def reset(self, phase: float = 0.0) -> None:
+        """Put the state on the locked cycle at gait phase ``phase``, hips in anti-phase."""
+        self.state = self.cycle.state_at(phase)

@@ -1,0 +1,84 @@
+"""Offline simulation of the COCPG at a fixed rate, exactly as the node steps it."""
+
+from dataclasses import dataclass
+import sys
+from typing import Optional, Sequence, Tuple
+
+import numpy as np
+
+from .generator import check_state, Generator
+from .params import CocpgParams
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """
+    A simulated run.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times in s, ``t[i] = i / rate_hz``.
+    states : numpy.ndarray, shape (n, 4)
+        Model states ``x1..x4`` (model coordinates).
+    angles : numpy.ndarray, shape (n, 4)
+        Right hip, left hip, right knee, left knee in degrees.
+    guard_events : int
+        Ticks in which the stiffness guard shortened a step.
+    faults : int
+        Ticks that failed (never expected; the state was held).
+
+    """
+
+    params: CocpgParams
+    t: np.ndarray
+    states: np.ndarray
+    angles: np.ndarray
+    guard_events: int
+    faults: int
+
+
+def simulate(params: CocpgParams, duration: float, rate_hz: float,
+             initial_state: Optional[Sequence[float]] = None,
+             perturbations: Sequence[Tuple[float, Sequence[float]]] = (),
+             progress: bool = False) -> Simulation:
+    """
+    Simulate ``duration`` seconds at ``rate_hz`` with the node's fixed-step integrator.
+
+    Parameters
+    ----------
+    params : CocpgParams
+        The model parameters.
+    duration : float
+        Seconds of real time, > 0.
+    rate_hz : float
+        Steps (and samples) per second.
+    initial_state : 4 floats, optional
+        Model coordinates; default: on the locked cycle at phase 0.
+    perturbations : sequence of (time_s, (d1, d2, d3, d4))
+        State pulses (model coordinates) added at the first sample at or after ``time_s``.
+    progress : bool
+        Print progress to stderr for long runs.
+
+    """
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
+            0.0 < duration <= 86400.0):
+        raise ValueError(f'duration must be in (0, 86400] s, got {duration!r}')
+    gen = Generator(params, rate_hz, state=initial_state)
+    n = int(round(duration * gen.rate_hz)) + 1
+    pulses = sorted((float(tp), check_state(d, 'perturbation')) for tp, d in perturbations)
+    states = np.empty((n, 4))
+    t = np.arange(n) / gen.rate_hz
+    report = max(n // 10, 1) if progress and n > 200000 else 0
+    for i in range(n):
+        while pulses and pulses[0][0] <= t[i] + 0.5 / gen.rate_hz:
+            gen.perturb(pulses.pop(0)[1])
+        states[i] = gen.state
+        if i + 1 < n:
+            gen.step()
+        if report and (i + 1) % report == 0:
+            print(f'simulated {t[i]:.1f} of {duration:g} s', file=sys.stderr, flush=True)
+    from .model import joint_angles
+    angles = joint_angles(states.T, params).T
+    return Simulation(params=params, t=t, states=states, angles=angles,
+                      guard_events=gen.guard_events, faults=gen.faults)
