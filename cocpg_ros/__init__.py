@@ -1,0 +1,1 @@
+"""cocpg_ros: ROS 2 nodes and command-line tools around cocpg_core."""

@@ -1,0 +1,205 @@
+"""
+The ``cocpg`` command line: ``cocpg simulate ...`` (more subcommands to come).
+
+Errors in the arguments print one line on stderr and exit with status 2.
+"""
+
+import argparse
+import csv
+import re
+import sys
+from typing import List, Optional, Sequence
+
+from cocpg_core.params import CocpgParams, PARAM_SPECS, SPECS
+from cocpg_ros.params_file import load_model_parameters, ParamsFileError
+
+JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
+CSV_HEADER = ('time',) + JOINTS + ('x1', 'x2', 'x3', 'x4')
+# Options whose value may begin with '-' (a negative number): argparse would otherwise
+# take "-14,152,10,90" for an option.  "--opt -14,..." is rewritten to "--opt=-14,...".
+_VALUE_OPTIONS = ('--initial-state', '--perturb', '--set', '--duration', '--rate')
+_NUMBERISH = re.compile(r'^-[0-9.]')
+
+
+class UsageError(Exception):
+    """A bad command-line argument; reported in one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(f'{self.prog}: {message}')
+
+
+def _join_negative_values(argv: Sequence[str]) -> List[str]:
+    out, i = [], 0
+    argv = list(argv)
+    while i < len(argv):
+        a = argv[i]
+        if a in _VALUE_OPTIONS and i + 1 < len(argv) and _NUMBERISH.match(argv[i + 1]):
+            out.append(f'{a}={argv[i + 1]}')
+            i += 2
+        else:
+            out.append(a)
+            i += 1
+    return out
+
+
+def _floats(text: str, n: int, what: str) -> List[float]:
+    parts = text.split(',')
+    if len(parts) != n:
+        raise UsageError(f'{what} needs {n} comma-separated numbers, got {text!r}')
+    try:
+        return [float(p) for p in parts]
+    except ValueError:
+        raise UsageError(f'{what} needs {n} comma-separated numbers, got {text!r}') from None
+
+
+def _parse_set(items: Sequence[str]) -> dict:
+    out = {}
+    for item in items:
+        name, sep, value = item.partition('=')
+        if not sep:
+            raise UsageError(f'--set takes NAME=VALUE, got {item!r}')
+        if name not in SPECS:
+            raise UsageError(f'--set: unknown parameter {name!r}; known: {", ".join(SPECS)}')
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise UsageError(f'--set {name}: {value!r} is not a number') from None
+    return out
+
+
+def build_params(params_file: Optional[str], sets: Sequence[str]) -> CocpgParams:
+    """Return the parameters from defaults, then the params file, then ``--set`` items."""
+    values = {}
+    if params_file:
+        try:
+            values.update(load_model_parameters(params_file))
+        except ParamsFileError as e:
+            raise UsageError(str(e)) from None
+    values.update(_parse_set(sets))
+    try:
+        return CocpgParams(**values)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+
+
+def _parser() -> argparse.ArgumentParser:
+    ranges = '; '.join(f'{s.name} [{s.low:g}, {s.high:g}] {s.unit}' for s in PARAM_SPECS)
+    top = _Parser(prog='cocpg', description='Cardioid-oscillator CPG gait references '
+                  '(Fu et al. 2024).')
+    sub = top.add_subparsers(dest='command', metavar='COMMAND', parser_class=_Parser)
+    sim = sub.add_parser(
+        'simulate', help='simulate the generator offline and write a CSV (and a plot)',
+        description="Simulate the COCPG with the node's fixed-step RK4 and write the joint "
+        'angles (deg) and model states to a CSV.', epilog=f'Parameters: {ranges}.')
+    sim.add_argument('--duration', type=float, default=10.0, metavar='S',
+                     help='seconds to simulate (default 10)')
+    sim.add_argument('--rate', type=float, default=1000.0, metavar='HZ',
+                     help='steps and samples per second (default 1000)')
+    sim.add_argument('--params-file', metavar='FILE',
+                     help='ROS params file of the node (cocpg: ros__parameters: ...)')
+    sim.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                     help='set a parameter by its node name; repeatable; wins over the file')
+    sim.add_argument('--initial-state', metavar='X1,X2,X3,X4',
+                     help='initial state in model coordinates (docs/MODEL.md); default: on '
+                     'the locked cycle at phase 0')
+    sim.add_argument('--perturb', action='append', default=[], metavar='T:D1,D2,D3,D4',
+                     help='add the pulse D (model coordinates) to the state at time T s; '
+                     'repeatable')
+    sim.add_argument('-o', '--output', required=True, metavar='OUT.csv', help='CSV to write')
+    sim.add_argument('--plot', metavar='OUT.png', help='also write a plot of the gait')
+    return top
+
+
+def _simulate(args) -> int:
+    from cocpg_core.generator import check_state
+    from cocpg_core.simulate import simulate
+    params = build_params(args.params_file, args.set)
+    state = None
+    if args.initial_state is not None:
+        try:
+            state = check_state(_floats(args.initial_state, 4, '--initial-state'),
+                                '--initial-state')
+        except ValueError as e:
+            raise UsageError(str(e)) from None
+    pulses = []
+    for item in args.perturb:
+        when, sep, rest = item.partition(':')
+        if not sep:
+            raise UsageError(f'--perturb takes T:D1,D2,D3,D4, got {item!r}')
+        try:
+            tp = float(when)
+        except ValueError:
+            raise UsageError(f'--perturb: time {when!r} is not a number') from None
+        if not (0.0 <= tp <= args.duration):
+            raise UsageError(f'--perturb: time {tp:g} s is outside the run [0, '
+                             f'{args.duration:g}] s')
+        try:
+            pulses.append((tp, check_state(_floats(rest, 4, '--perturb'), '--perturb')))
+        except ValueError as e:
+            raise UsageError(str(e)) from None
+    if not (1.0 <= args.rate <= 100000.0):
+        raise UsageError(f'--rate must be in [1, 100000] Hz, got {args.rate:g}')
+    if not (0.0 < args.duration <= 86400.0):
+        raise UsageError(f'--duration must be in (0, 86400] s, got {args.duration:g}')
+    sim = simulate(params, args.duration, args.rate, initial_state=state,
+                   perturbations=pulses, progress=True)
+    try:
+        with open(args.output, 'w', newline='', encoding='utf-8') as f:
+            w = csv.writer(f)
+            w.writerow(CSV_HEADER)
+            for t, ang, st in zip(sim.t, sim.angles, sim.states):
+                w.writerow([f'{t:.6f}'] + [f'{v:.6f}' for v in ang]
+                           + [f'{v:.9g}' for v in st])
+    except OSError as e:
+        raise UsageError(f'cannot write {args.output}: {e.strerror}') from None
+    print(summary(sim))
+    if args.plot:
+        from cocpg_ros.plots import plot_simulation
+        plot_simulation(sim, args.plot)
+        print(f'wrote {args.output} and {args.plot}')
+    else:
+        print(f'wrote {args.output}')
+    return 0
+
+
+def summary(sim) -> str:
+    """Return a few lines describing a simulation: ranges, frequency, time ratio, lag."""
+    from cocpg_core import analysis
+    lines = [f'{len(sim.t)} samples over {sim.t[-1]:g} s; guard events {sim.guard_events}, '
+             f'faults {sim.faults}']
+    for j, name in enumerate(JOINTS):
+        lines.append(f'  {name:10s} {sim.angles[:, j].min():7.2f} .. '
+                     f'{sim.angles[:, j].max():7.2f} deg')
+    # Skip the first two strides so that a start off the cycle does not count.
+    skip = sim.t >= min(2.0 / sim.params.omega, 0.5 * sim.t[-1])
+    try:
+        t, hr, hl = sim.t[skip], sim.angles[skip, 0], sim.angles[skip, 1]
+        tr = analysis.time_ratio(t, hr)
+        lines.append(f'  stride frequency {analysis.stride_frequency(t, hr):.4f} Hz '
+                     f'(omega {sim.params.omega:g}); hip extension share '
+                     f'{100 * tr.extension:.1f} %; left/right phase difference '
+                     f'{analysis.phase_difference(t, hr, hl):.3f}')
+    except ValueError as e:
+        lines.append(f'  (too few strides for gait figures: {e})')
+    return '\n'.join(lines)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the ``cocpg`` command line; return the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = _parser()
+    try:
+        args = parser.parse_args(_join_negative_values(argv))
+        if args.command is None:
+            parser.print_help()
+            return 2
+        return {'simulate': _simulate}[args.command](args)
+    except UsageError as e:
+        print(f'error: {e}', file=sys.stderr)
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

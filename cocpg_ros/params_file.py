@@ -1,0 +1,75 @@
+"""
+Read the model parameters from a ROS 2 params file (``cocpg: ros__parameters: ...``).
+
+The same file the node takes with ``--ros-args --params-file``; the command-line tools read
+it with PyYAML so that they need no ROS installation.
+"""
+
+from typing import Dict
+
+from cocpg_core.params import SPECS
+import yaml
+
+NODE_NAME = 'cocpg'
+# Parameters the node has besides the model's; the tools accept and ignore them.
+NODE_ONLY_PARAMETERS = frozenset({
+    'rate_hz', 'joint_names', 'transition_time', 'max_velocity', 'max_acceleration',
+    'position_limits', 'perturbation', 'publish_forward_command', 'use_sim_time',
+    'start_enabled', 'standing_pose', 'diagnostics_period',
+})
+
+
+class ParamsFileError(ValueError):
+    """A params file that cannot be used; the message names the file and the problem."""
+
+
+def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, float]:
+    """
+    Return the model parameters set in the params file at ``path`` for ``node_name``.
+
+    Sections for ``node_name``, ``/node_name`` and the wildcard ``/**`` are merged (the
+    node's own section wins).  Values are validated against the model's ranges.
+
+    Raises
+    ------
+    ParamsFileError
+        For a missing or unreadable file, bad YAML, no section for the node, an unknown
+        parameter name or a bad value.
+
+    """
+    try:
+        with open(path, encoding='utf-8') as f:
+            doc = yaml.safe_load(f)
+    except OSError as e:
+        raise ParamsFileError(f'{path}: cannot read params file: {e.strerror}') from None
+    except yaml.YAMLError as e:
+        raise ParamsFileError(f'{path}: not valid YAML: {e}') from None
+    if not isinstance(doc, dict):
+        raise ParamsFileError(f'{path}: expected a mapping "{node_name}: ros__parameters: ..."')
+    merged = {}
+    found = False
+    for key in ('/**', f'/{node_name}', node_name):
+        section = doc.get(key)
+        if section is None:
+            continue
+        if not isinstance(section, dict) or not isinstance(
+                section.get('ros__parameters'), dict):
+            raise ParamsFileError(f'{path}: section {key!r} has no "ros__parameters" mapping')
+        merged.update(section['ros__parameters'])
+        found = True
+    if not found:
+        raise ParamsFileError(f'{path}: no section for node {node_name!r} '
+                              f'(top-level keys: {", ".join(map(str, doc))})')
+    out = {}
+    for name, value in merged.items():
+        if name in SPECS:
+            spec = SPECS[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    spec.low <= float(value) <= spec.high):
+                raise ParamsFileError(
+                    f'{path}: parameter {name} = {value!r} is invalid: allowed '
+                    f'[{spec.low:g}, {spec.high:g}] {spec.unit}')
+            out[name] = float(value)
+        elif name not in NODE_ONLY_PARAMETERS:
+            raise ParamsFileError(f'{path}: unknown parameter {name!r} for node {node_name!r}')
+    return out
