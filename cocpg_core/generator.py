@@ -88,6 +88,14 @@ class Generator:
         self.substeps = self.cycle.substeps(h)
         self.h = h / self.substeps
 
+    def set_omega(self, omega: float) -> None:
+        """
+        Change only the stride frequency (Hz), keeping the state: the fast path for ramps.
+
+        ``omega`` must lie in the validated range; it is checked through ``CocpgParams``.
+        """
+        self.set_params(self._params.replace(omega=omega))
+
     def step(self) -> bool:
         """
         Advance one tick; return False on an integrator fault (the state is then kept).

@@ -40,8 +40,8 @@ def make_rk4_step(shape: Sequence[float]) -> Step:
 
     Notes
     -----
-    Written with plain floats and local names: one step costs about 5 us in CPython, where a
-    numpy version costs about 40 us (benchmarks/bench_core.py).
+    Written with plain floats and local names: one step costs about 5 us in CPython, a numpy
+    version of the same step about 27 us (benchmarks/bench_core.py, docs/BENCHMARKS.md).
 
     """
     a, b, c, gamma, sigma, k = (float(v) for v in shape)

@@ -8,7 +8,7 @@ from conftest import ROOT
 import pytest
 
 PATHS = [os.path.join(ROOT, p) for p in
-         ('cocpg_core', 'cocpg_ros', 'tests', 'benchmarks', 'launch', 'setup.py')
+         ('cocpg_core', 'cocpg_ros', 'tests', 'benchmarks', 'launch', 'scripts', 'setup.py')
          if os.path.exists(os.path.join(ROOT, p))]
 
 

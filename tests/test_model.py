@@ -296,7 +296,7 @@ def test_corners_of_the_shape_ranges_give_a_stable_gait(corner):
 
 # --- Coupling: anti-phase hips ----------------------------------------------------------------
 
-LOCK_STRIDES = 15  # stated in docs/MODEL.md
+LOCK_STRIDES = 5  # stated in docs/MODEL.md (measured: median 2, max 4 of 50 starts)
 
 
 def test_hips_lock_to_anti_phase_from_random_states():
