@@ -40,6 +40,7 @@ setup(
     entry_points={
         'console_scripts': [
             'cocpg = cocpg_ros.cli:main',
+            'cocpg_node = cocpg_ros.cocpg_node:main',
         ],
     },
 )

@@ -1,0 +1,389 @@
+"""
+The reference a controller follows: the COCPG with smooth transitions and output limits.
+
+Everything that stands between the model and the motor, with no ROS in it, so that it is
+deterministic and testable offline.  One :meth:`Reference.tick` per sample:
+
+1. Sources.  The output is a weighted blend of sources: gait generators
+   (:class:`~cocpg_core.generator.Generator`) and the standing pose.  A change that would
+   step the output (a new shape a, b, c, gamma, sigma, k; a phase reset; a perturbation;
+   enable or disable) adds a new source and cross-fades to it over ``transition_time`` with
+   a C2 smootherstep, while the old sources keep running.  So no transition jumps.
+2. Ramps.  omega ramps linearly (the phase stays continuous: only the speed along the cycle
+   changes); the output map (d11, d22, p1, p3, theta) ramps with the smootherstep.
+3. Limits.  Per joint: position limits, then a velocity and an acceleration bound.  A
+   sample that is not finite is never passed on: the last safe output is held and the
+   reference reports a fault.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import List, Optional, Sequence, Tuple
+
+from .generator import Generator
+from .model import KNEE_GAIN, KNEE_HIP_MIX
+from .params import CocpgParams
+
+JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
+MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta')
+DEG = math.pi / 180.0
+
+
+def smootherstep(u: float) -> float:
+    """Return the C2 ramp ``6u^5 - 15u^4 + 10u^3`` of ``u`` clipped to [0, 1]."""
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    return u * u * u * (u * (6.0 * u - 15.0) + 10.0)
+
+
+def braking_speed(d: float, a: float, dt: float) -> float:
+    """
+    Return the largest speed from which braking at ``a`` stops within distance ``d``.
+
+    In whole samples of ``dt``: braking from ``v`` gives the speeds ``v, v - a dt, ...``
+    down to 0, covering ``dt * sum`` of them.  With ``n`` the largest integer such that
+    ``a dt^2 n (n + 1) / 2 <= d``, the answer is ``(d / dt + a dt n (n + 1) / 2) / (n + 1)``;
+    after one sample at that speed the braking speed of what remains is exactly ``a dt``
+    lower, so the bound never asks for more than ``a``.
+    """
+    adt2 = a * dt * dt
+    n = math.floor(math.sqrt(0.25 + 2.0 * d / adt2) - 0.5)
+    while n > 0 and adt2 * n * (n + 1) / 2.0 > d:  # guard the floor against rounding
+        n -= 1
+    return (d / dt + a * dt * n * (n + 1) / 2.0) / (n + 1)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """
+    Per-joint output limits, in the order of ``JOINTS``; radians.
+
+    Attributes
+    ----------
+    lower, upper : tuple of 4 float
+        Position limits (rad).
+    max_velocity : tuple of 4 float
+        Largest speed (rad/s), > 0.
+    max_acceleration : tuple of 4 float
+        Largest acceleration (rad/s^2), > 0.
+
+    """
+
+    lower: Tuple[float, ...]
+    upper: Tuple[float, ...]
+    max_velocity: Tuple[float, ...]
+    max_acceleration: Tuple[float, ...]
+
+    def __post_init__(self):
+        for name in ('lower', 'upper', 'max_velocity', 'max_acceleration'):
+            v = getattr(self, name)
+            if len(v) != 4 or not all(isinstance(x, (int, float)) and math.isfinite(x)
+                                      for x in v):
+                raise ValueError(f'{name} needs 4 finite numbers ({", ".join(JOINTS)}), '
+                                 f'got {v!r}')
+            object.__setattr__(self, name, tuple(float(x) for x in v))
+        for j, joint in enumerate(JOINTS):
+            if not self.lower[j] < self.upper[j]:
+                raise ValueError(f'position limits of {joint}: lower {self.lower[j]:g} must be '
+                                 f'below upper {self.upper[j]:g} rad')
+            if self.max_velocity[j] <= 0.0 or self.max_acceleration[j] <= 0.0:
+                raise ValueError(f'max_velocity and max_acceleration of {joint} must be > 0')
+
+
+# Defaults from human gait: walking at 0.9 strides/s the default gait moves the hip at up to
+# about 3.5 rad/s and the knee at up to about 7 rad/s.  The bounds leave room for faster
+# walking and act as a backstop, not as a shaping filter (docs/NODE.md, "Limits").
+DEFAULT_LIMITS = Limits(
+    lower=(-35.0 * DEG, -35.0 * DEG, -5.0 * DEG, -5.0 * DEG),
+    upper=(60.0 * DEG, 60.0 * DEG, 90.0 * DEG, 90.0 * DEG),
+    max_velocity=(8.0, 8.0, 14.0, 14.0),
+    max_acceleration=(150.0, 150.0, 400.0, 400.0),
+)
+# Standing pose (deg): hips and knees nearly straight.
+DEFAULT_STANDING_POSE = (0.0, 0.0, 2.0, 2.0)
+
+
+class _Fade:
+    """
+    A cross-fade of the source weights towards the last source.
+
+    ``start`` holds the weights when the fade began, the last one the target's (it may be
+    above 0 when the target was itself still fading out).  The weights always sum to 1.
+    """
+
+    def __init__(self, start: List[float], duration_ticks: int):
+        self.start = start
+        self.duration = max(int(duration_ticks), 1)
+        self.ticks = 0
+
+    def weights(self) -> List[float]:
+        s = smootherstep(self.ticks / self.duration)
+        target = self.start[-1]
+        return [w * (1.0 - s) for w in self.start[:-1]] + [target + (1.0 - target) * s]
+
+    @property
+    def done(self) -> bool:
+        return self.ticks >= self.duration
+
+
+class Reference:
+    """
+    The smoothed, limited reference of the four joints, one sample per :meth:`tick`.
+
+    Parameters
+    ----------
+    params : CocpgParams
+        Model parameters at start.
+    rate_hz : float
+        Samples per second.
+    transition_time : float
+        Seconds over which transitions (ramps and cross-fades) run, > 0.
+    limits : Limits
+        Output limits (rad, rad/s, rad/s^2).
+    standing_pose : 4 floats
+        Standing angles in degrees (``JOINTS`` order), used when disabled.
+    enabled : bool
+        Start walking (blending in from the standing pose) or standing.
+
+    Notes
+    -----
+    The reference starts in the standing pose; when ``enabled`` it blends into the gait over
+    ``transition_time``, so the first sample never jumps to a point of the gait.
+
+    """
+
+    def __init__(self, params: CocpgParams, rate_hz: float, transition_time: float = 1.0,
+                 limits: Limits = DEFAULT_LIMITS,
+                 standing_pose: Sequence[float] = DEFAULT_STANDING_POSE,
+                 enabled: bool = True):
+        self.rate_hz = float(rate_hz)
+        self.dt = 1.0 / self.rate_hz
+        self.set_transition_time(transition_time)
+        self.limits = limits
+        self.standing_pose = self._check_pose(standing_pose)
+        self.params = params
+        self._gait = Generator(params, rate_hz)
+        # Sources: Generator instances or None (the standing pose).
+        self._sources: List[Optional[Generator]] = [None]
+        self._weights: List[float] = [1.0]
+        self._fade: Optional[_Fade] = None
+        # Ramps of omega and of the output map.
+        self._omega = params.omega
+        self._omega_from = self._omega_to = params.omega
+        self._map = {n: getattr(params, n) for n in MAP_NAMES}
+        self._map_from = dict(self._map)
+        self._map_to = dict(self._map)
+        self._ramp_ticks = self._ramp_len = 0
+        # Output state (rad, rad/s).
+        pose = [v * DEG for v in self.standing_pose]
+        self.position = [min(max(p, lo), hi) for p, lo, hi in
+                         zip(pose, limits.lower, limits.upper)]
+        self.velocity = [0.0] * 4
+        self.enabled = False
+        self.fault: Optional[str] = None
+        self.limit_events = 0
+        self.limit_active = [False] * 4
+        self.ticks = 0
+        if enabled:
+            self.set_enabled(True)
+
+    # -- configuration ---------------------------------------------------------------------
+
+    def set_transition_time(self, seconds: float) -> None:
+        """Set the duration of later transitions (s), > 0 and finite."""
+        if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0.0):
+            raise ValueError(f'transition_time must be a positive number of seconds, got '
+                             f'{seconds!r}')
+        self.transition_time = float(seconds)
+        self._transition_ticks = max(int(round(seconds * self.rate_hz)), 1)
+
+    @staticmethod
+    def _check_pose(pose):
+        values = tuple(float(v) for v in pose)
+        if len(values) != 4 or not all(math.isfinite(v) for v in values):
+            raise ValueError(f'standing_pose needs 4 finite angles in degrees, got {pose!r}')
+        return values
+
+    def set_params(self, params: CocpgParams) -> None:
+        """
+        Move to new model parameters without a jump.
+
+        omega ramps linearly and the output map with the smootherstep over
+        ``transition_time``; a new shape starts a new generator from the current state and
+        cross-fades to it.
+        """
+        old = self.params
+        self.params = params
+        if params.omega != old.omega or any(getattr(params, n) != self._map_to[n]
+                                            for n in MAP_NAMES):
+            self._omega_from, self._omega_to = self._omega, params.omega
+            self._map_from = dict(self._map)
+            self._map_to = {n: getattr(params, n) for n in MAP_NAMES}
+            self._ramp_ticks, self._ramp_len = 0, self._transition_ticks
+        if params.shape != old.shape:
+            new = Generator(params.replace(omega=self._omega), self.rate_hz,
+                            state=self._gait.state)
+            self._switch_gait(new)
+
+    def _switch_gait(self, new: Generator) -> None:
+        self._gait = new
+        if self.enabled:
+            self._add_source(new)
+
+    def _add_source(self, source: Optional[Generator]) -> None:
+        weights = self._fade.weights() if self._fade else list(self._weights)
+        keep = [(s, w) for s, w in zip(self._sources, weights) if w > 0.0 and s is not source]
+        # A source that is still fading out keeps its weight as the start of its fade-in.
+        own = sum(w for s, w in zip(self._sources, weights) if s is source)
+        self._sources = [s for s, _ in keep] + [source]
+        self._fade = _Fade([w for _, w in keep] + [own], self._transition_ticks)
+        self._weights = self._fade.weights()
+
+    # -- commands --------------------------------------------------------------------------
+
+    def reset_phase(self, phase: float = 0.0) -> None:
+        """Blend to the locked cycle at ``phase`` (hips in anti-phase)."""
+        new = Generator(self._gait.params.replace(omega=self._omega), self.rate_hz,
+                        phase=phase)
+        self.fault = None
+        self._switch_gait(new)
+
+    def perturb(self, delta: Sequence[float]) -> None:
+        """
+        Blend to the current gait with the pulse ``delta`` added (model coordinates).
+
+        Raises ValueError if the pulse is not 4 finite numbers or would leave the box.
+        """
+        new = Generator(self._gait.params.replace(omega=self._omega), self.rate_hz,
+                        state=self._gait.state)
+        new.perturb(delta)
+        self._switch_gait(new)
+
+    def set_enabled(self, enabled: bool) -> None:
+        """Walk (blend from wherever the output is into the gait) or stand (blend to pose)."""
+        enabled = bool(enabled)
+        if enabled == self.enabled:
+            return
+        self.enabled = enabled
+        # Walking resumes the gait generator where it paused (or where it is still fading
+        # out); standing fades to the pose.  The gait generator is not stepped while it has
+        # no weight, so the gait pauses while standing.
+        self._add_source(self._gait if enabled else None)
+
+    # -- the sample ------------------------------------------------------------------------
+
+    @property
+    def phase(self) -> float:
+        """Return the gait phase of the current gait generator (right leg), in [0, 1)."""
+        return self._gait.phase()
+
+    @property
+    def in_transition(self) -> bool:
+        """Return True while a cross-fade or a ramp is running."""
+        return self._fade is not None or self._ramp_ticks < self._ramp_len
+
+    def _advance_ramps(self) -> None:
+        if self._ramp_ticks < self._ramp_len:
+            self._ramp_ticks += 1
+            u = self._ramp_ticks / self._ramp_len
+            self._omega = self._omega_from + (self._omega_to - self._omega_from) * u
+            s = smootherstep(u)
+            for n in MAP_NAMES:
+                self._map[n] = self._map_from[n] + (self._map_to[n] - self._map_from[n]) * s
+
+    def _angles_deg(self, gen: Optional[Generator]):
+        if gen is None:
+            return self.standing_pose
+        x1, x2, x3, x4 = gen.state
+        m = self._map
+        h_r, h_l = x1 / m['d11'], x3 / m['d11']
+        k_r = KNEE_GAIN * (x2 / m['d22'] - KNEE_HIP_MIX * h_r) + m['theta']
+        k_l = KNEE_GAIN * (x4 / m['d22'] - KNEE_HIP_MIX * h_l) + m['theta']
+        return (h_r + m['p1'], h_l + m['p1'], k_r * k_r + m['p3'], k_l * k_l + m['p3'])
+
+    def tick(self) -> Tuple[List[float], List[float]]:
+        """
+        Advance one sample; return ``(position rad, velocity rad/s)`` of the 4 joints.
+
+        After a fault (a model step that failed or a sample that was not finite) the last
+        safe position is held with zero velocity and ``fault`` says why; :meth:`reset_phase`
+        clears it.
+        """
+        self.ticks += 1
+        if self.fault is not None:
+            self.velocity = [0.0] * 4
+            return self.position, self.velocity
+        self._advance_ramps()
+        target = [0.0] * 4
+        weights = self._fade.weights() if self._fade else self._weights
+        for src, w in zip(self._sources, weights):
+            if src is not None:
+                if src.params.omega != self._omega:
+                    src.set_omega(self._omega)
+                if not src.step():
+                    return self._hold('the model step failed (integrator fault)')
+            if w > 0.0:
+                ang = self._angles_deg(src)
+                for j in range(4):
+                    target[j] += w * ang[j]
+        if self._fade is not None:
+            self._fade.ticks += 1
+            if self._fade.done:
+                self._sources = [self._sources[-1]]
+                self._weights = [1.0]
+                self._fade = None
+        return self._limit([a * DEG for a in target])
+
+    def _hold(self, why: str):
+        self.fault = why
+        self.velocity = [0.0] * 4
+        return self.position, self.velocity
+
+    def _limit(self, target: List[float]):
+        """
+        Bound the target by the position, velocity and acceleration limits, per joint.
+
+        The velocity of each sample lies in the acceleration window ``vel +- a dt``, within
+        ``+-max_velocity``, and below the braking speed of each position limit
+        (:func:`braking_speed`), so the output reaches a limit with zero speed and never
+        crosses it.  Only when the window is
+        already empty (limits narrowed live) do position and speed win over acceleration.
+        """
+        if not all(math.isfinite(v) for v in target):
+            return self._hold('the model produced a value that is not finite')
+        lim, dt = self.limits, self.dt
+        pos, vel = self.position, self.velocity
+        new_pos, new_vel = [0.0] * 4, [0.0] * 4
+        event = False
+        for j in range(4):
+            lo, hi = lim.lower[j], lim.upper[j]
+            goal = min(max(target[j], lo), hi)
+            acted = goal != target[j]
+            v_want = (goal - pos[j]) / dt
+            a = lim.max_acceleration[j]
+            adt = a * dt
+            up = braking_speed(max(hi - pos[j], 0.0), a, dt)
+            down = braking_speed(max(pos[j] - lo, 0.0), a, dt)
+            vmax = lim.max_velocity[j]
+            v_hi = min(vel[j] + adt, vmax, up)
+            v_lo = max(vel[j] - adt, -vmax, -down)
+            if v_lo > v_hi:
+                # No speed meets every bound (rounding at a limit, or limits narrowed live):
+                # keep the position and speed bounds, as close to the window as they allow.
+                v = min(max(vel[j], max(-vmax, -down)), min(vmax, up))
+            else:
+                v = min(max(v_want, v_lo), v_hi)
+            if v != v_want:
+                acted = True
+            p = pos[j] + v * dt
+            if lo <= pos[j] <= hi and not lo <= p <= hi:  # rounding only
+                p = min(max(p, lo), hi)
+                v = (p - pos[j]) / dt
+            new_pos[j], new_vel[j] = p, v
+            self.limit_active[j] = acted
+            event = event or acted
+        self.limit_events += event
+        self.position, self.velocity = new_pos, new_vel
+        return new_pos, new_vel

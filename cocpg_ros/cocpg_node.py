@@ -1,0 +1,447 @@
+"""
+cocpg_node: fixed-rate JointState references from the COCPG, retuned live.
+
+``ros2 run cocpg_ros cocpg_node --ros-args --params-file config/cocpg.yaml``
+
+Interface (docs/NODE.md):
+  publishes ``~/reference`` (sensor_msgs/JointState, rad, rad/s), ``~/phase``
+  (std_msgs/Float64), ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz) and,
+  with ``publish_forward_command``, ``~/commands`` (std_msgs/Float64MultiArray);
+  services ``~/reset_phase``, ``~/perturb`` (std_srvs/Trigger), ``~/enable``
+  (std_srvs/SetBool).
+
+The samples are computed by a thread that sleeps to absolute deadlines; which samples are
+due is decided by the node's clock (ROS time, so ``use_sim_time`` works): sample k stands
+for ``t0 + k / rate_hz`` and carries that stamp, and a late wake-up publishes every sample
+that fell due, so model time never drifts from the clock.
+"""
+
+from collections import deque
+import math
+import sys
+import threading
+import time
+from typing import List, Optional
+
+from cocpg_core.cycle import locked_cycle
+from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
+from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS, Limits,
+                                  Reference)
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+NODE_NAME = 'cocpg'
+# Sleep until this long before a deadline, then spin: time.sleep overshoots by ~0.1 ms.
+SPIN_BEFORE_S = 150e-6
+# A wake-up that finds more than this many samples due re-anchors instead of catching up
+# (a stalled process or a clock jump): catching up seconds of gait at once is not useful.
+MAX_CATCH_UP_S = 0.25
+LATENESS_WINDOW = 2000  # samples kept for the lateness percentiles
+DEG = math.pi / 180.0
+
+DOUBLE_ARRAYS = {
+    'max_velocity': ('per-joint speed limit (rad/s), order right_hip, left_hip, right_knee, '
+                     'left_knee', list(DEFAULT_LIMITS.max_velocity)),
+    'max_acceleration': ('per-joint acceleration limit (rad/s^2), same order',
+                         list(DEFAULT_LIMITS.max_acceleration)),
+    'position_limits': ('per-joint [lower, upper] position limits (rad): 8 values, '
+                        'right_hip lower, right_hip upper, left_hip lower, ...',
+                        [v for pair in zip(DEFAULT_LIMITS.lower, DEFAULT_LIMITS.upper)
+                         for v in pair]),
+    'standing_pose': ('pose held when disabled (deg), order right_hip, left_hip, right_knee, '
+                      'left_knee', list(DEFAULT_STANDING_POSE)),
+    'perturbation': ('state pulse added by ~/perturb, in model coordinates (x1, x2, x3, x4; '
+                     'docs/MODEL.md): one unit of x1 is 1/d11 deg of right hip', [1.0, 0.0,
+                                                                                  0.0, 0.0]),
+}
+
+
+class ConfigError(ValueError):
+    """A parameter value the node cannot start with; the message names it."""
+
+
+def _descriptor(description, read_only=False, lo=None, hi=None, integer=False):
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if lo is not None:
+        if integer:
+            d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    return d
+
+
+def _as_doubles(param: Parameter) -> Parameter:
+    """Turn a whole number sent to a double parameter into a double (ros2 param set x 2)."""
+    if param.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
+    if param.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in param.value])
+    return param
+
+
+class CocpgNode(Node):
+    """The COCPG generator node; ``**kwargs`` go to ``rclpy.node.Node``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self._double_names = {s.name for s in PARAM_SPECS} | {'transition_time'}
+        self._array_names = set(DOUBLE_ARRAYS)
+        self._accept_integer_overrides()
+        self._declare()
+        self._check_overrides()
+        cfg = self._config_from({})
+        self.rate_hz = int(self.get_parameter('rate_hz').value)
+        self.joint_names = list(self.get_parameter('joint_names').value)
+        self._lock = threading.Lock()
+        self._ref = Reference(cfg['params'], self.rate_hz, cfg['transition_time'],
+                              cfg['limits'], cfg['standing_pose'],
+                              enabled=bool(self.get_parameter('start_enabled').value))
+        self._perturbation = cfg['perturbation']
+        self._pending = None
+        self.add_pre_set_parameters_callback(self._pre_set)
+        self.add_on_set_parameters_callback(self._on_set)
+        self.add_post_set_parameters_callback(self._post_set)
+
+        # Reliable, depth 10: a controller or recorder should not lose samples it can take;
+        # keep-last bounds the queue if it cannot.
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub_ref = self.create_publisher(JointState, '~/reference', qos)
+        self._pub_phase = self.create_publisher(Float64, '~/phase', qos)
+        self._pub_cmd = None
+        if self.get_parameter('publish_forward_command').value:
+            self._pub_cmd = self.create_publisher(Float64MultiArray, '~/commands', qos)
+        # Diagnostics: the standard topic, depth 10 (about 1 Hz).
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_service(Trigger, '~/reset_phase', self._srv_reset_phase)
+        self.create_service(Trigger, '~/perturb', self._srv_perturb)
+        self.create_service(SetBool, '~/enable', self._srv_enable)
+
+        self._msg = JointState()
+        self._msg.name = self.joint_names
+        self._phase_msg = Float64()
+        self._cmd_msg = Float64MultiArray()
+        # Loop statistics (written by the loop thread, read by the diagnostics timer).
+        self._lateness = deque(maxlen=LATENESS_WINDOW)
+        self.samples_published = 0
+        self.reanchors = 0
+        self.loop_errors = 0
+        self._window = (time.monotonic(), 0, 0)  # wall time, samples, limit events
+        self._fault_logged = False
+        self._running = False
+        self._thread: Optional[threading.Thread] = None
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    # -- parameters ------------------------------------------------------------------------
+
+    def _accept_integer_overrides(self):
+        # rclpy rejects a whole number given for a double parameter at declaration ("expected
+        # DOUBLE got INTEGER"); a params file with "omega: 1" deserves better.  The overrides
+        # live in Node._parameter_overrides (rclpy 7, Jazzy).
+        overrides = getattr(self, '_parameter_overrides', None)
+        if isinstance(overrides, dict):
+            for name in list(overrides):
+                if name in self._double_names | self._array_names:
+                    overrides[name] = _as_doubles(overrides[name])
+
+    def _declare(self):
+        d = self.declare_parameter
+        d('rate_hz', 1000, _descriptor('samples published per second (Hz); read-only',
+                                       read_only=True, lo=100, hi=2000, integer=True))
+        d('joint_names', list(JOINTS), _descriptor(
+            'names in the JointState, in the order right hip, left hip, right knee, left knee;'
+            ' read-only', read_only=True))
+        for s in PARAM_SPECS:
+            d(s.name, s.default, _descriptor(f'{s.description} ({s.unit})', lo=s.low,
+                                             hi=s.high))
+        d('transition_time', 1.0, _descriptor(
+            'seconds over which parameter changes, reset_phase, perturb and enable blend (s)',
+            lo=0.05, hi=10.0))
+        for name, (desc, default) in DOUBLE_ARRAYS.items():
+            d(name, default, _descriptor(desc))
+        d('publish_forward_command', False, _descriptor(
+            'also publish the positions as std_msgs/Float64MultiArray on ~/commands (for '
+            'ros2_control forward-command position controllers); read-only', read_only=True))
+        d('start_enabled', True, _descriptor(
+            'start walking (blending in from the standing pose) instead of standing; '
+            'read-only', read_only=True))
+
+    def _check_overrides(self):
+        overrides = getattr(self, '_parameter_overrides', {}) or {}
+        unknown = sorted(n for n in overrides if not self.has_parameter(n)
+                         and not n.startswith('qos_overrides.'))
+        if unknown:
+            raise ConfigError(f'unknown parameter(s) for node {NODE_NAME!r}: '
+                              f'{", ".join(unknown)}; known: '
+                              f'{", ".join(sorted(self._parameters))}')
+        names = self.get_parameter('joint_names').value
+        if len(names) != 4 or len(set(names)) != 4 or not all(names):
+            raise ConfigError(f'joint_names needs 4 distinct non-empty names, got {names!r}')
+
+    def _config_from(self, changes: dict) -> dict:
+        """Validate the parameters with ``changes`` applied; return what the node uses."""
+        def value(name):
+            return changes[name] if name in changes else self.get_parameter(name).value
+
+        try:
+            params = CocpgParams(**{s.name: value(s.name) for s in PARAM_SPECS})
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        arrays = {}
+        for name, n in (('max_velocity', 4), ('max_acceleration', 4), ('position_limits', 8),
+                        ('standing_pose', 4), ('perturbation', 4)):
+            v = [float(x) for x in value(name)]
+            if len(v) != n or not all(math.isfinite(x) for x in v):
+                raise ConfigError(f'{name} needs {n} finite numbers, got {list(value(name))}')
+            arrays[name] = v
+        pl = arrays['position_limits']
+        try:
+            limits = Limits(lower=tuple(pl[0::2]), upper=tuple(pl[1::2]),
+                            max_velocity=tuple(arrays['max_velocity']),
+                            max_acceleration=tuple(arrays['max_acceleration']))
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        for j, joint in enumerate(JOINTS):
+            pose = arrays['standing_pose'][j] * DEG
+            if not limits.lower[j] <= pose <= limits.upper[j]:
+                raise ConfigError(f'standing_pose of {joint} ({arrays["standing_pose"][j]:g} '
+                                  f'deg) is outside its position_limits')
+        if any(abs(v) > 1000.0 for v in arrays['perturbation']):
+            raise ConfigError('perturbation: each component must be within [-1000, 1000] '
+                              '(model coordinates)')
+        try:
+            locked_cycle(params)  # cached per shape; a new shape takes up to a few seconds
+        except RuntimeError as e:
+            raise ConfigError(f'shape {dict(zip(SHAPE_NAMES, params.shape))} gives no '
+                              f'locked gait: {e}') from None
+        return {'params': params, 'limits': limits, 'transition_time':
+                float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
+                'perturbation': arrays['perturbation']}
+
+    def _pre_set(self, parameters: List[Parameter]) -> List[Parameter]:
+        return [_as_doubles(p) if p.name in self._double_names | self._array_names else p
+                for p in parameters]
+
+    def _on_set(self, parameters: List[Parameter]) -> SetParametersResult:
+        changes = {}
+        for p in parameters:
+            if p.name in self._array_names and p.type_ != Parameter.Type.DOUBLE_ARRAY:
+                return SetParametersResult(successful=False, reason=(
+                    f'{p.name} must be an array of doubles, got {p.type_.name}'))
+            if p.name in self._double_names and not math.isfinite(float(p.value)):
+                return SetParametersResult(successful=False, reason=f'{p.name} must be finite')
+            changes[p.name] = p.value
+        try:
+            self._pending = self._config_from(changes)
+        except ConfigError as e:
+            self._pending = None
+            return SetParametersResult(successful=False, reason=str(e))
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, parameters: List[Parameter]) -> None:
+        cfg, self._pending = self._pending, None
+        if cfg is None:
+            return
+        with self._lock:
+            self._ref.limits = cfg['limits']
+            self._ref.standing_pose = tuple(cfg['standing_pose'])
+            self._ref.set_transition_time(cfg['transition_time'])
+            self._ref.set_params(cfg['params'])
+            self._perturbation = cfg['perturbation']
+        self.get_logger().info('parameters changed: ' + ', '.join(
+            f'{p.name}={p.value}' for p in parameters))
+
+    # -- services --------------------------------------------------------------------------
+
+    def _srv_reset_phase(self, request, response):
+        with self._lock:
+            self._ref.reset_phase(0.0)
+            enabled = self._ref.enabled
+        self._fault_logged = False
+        response.success = True
+        response.message = (f'blending to phase 0 over {self._ref.transition_time:g} s' if enabled
+                            else 'phase set to 0; the gait starts there when enabled')
+        return response
+
+    def _srv_perturb(self, request, response):
+        with self._lock:
+            if not self._ref.enabled:
+                response.success, response.message = False, 'not applied: the gait is disabled'
+                return response
+            try:
+                self._ref.perturb(self._perturbation)
+            except ValueError as e:
+                response.success, response.message = False, f'not applied: {e}'
+                return response
+        response.success = True
+        response.message = (f'pulse {self._perturbation} (model coordinates) blended in over '
+                            f'{self._ref.transition_time:g} s')
+        return response
+
+    def _srv_enable(self, request, response):
+        with self._lock:
+            was = self._ref.enabled
+            self._ref.set_enabled(request.data)
+        response.success = True
+        what = 'walking' if request.data else 'standing'
+        response.message = (f'already {what}' if was == bool(request.data) else
+                            f'blending to {what} over {self._ref.transition_time:g} s')
+        return response
+
+    # -- the loop --------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start the sample thread."""
+        self._running = True
+        self._thread = threading.Thread(target=self._loop, name='cocpg_loop', daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the sample thread and wait for it."""
+        self._running = False
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+
+    def _loop(self):
+        period_ns = 1_000_000_000 // self.rate_hz
+        period_s = 1.0 / self.rate_hz
+        max_due = max(int(MAX_CATCH_UP_S * self.rate_hz), 1)
+        clock = self.get_clock()
+        t0 = clock.now().nanoseconds
+        k = 0  # next sample index; sample k stands for t0 + k * period
+        deadline = time.monotonic()
+        while self._running and rclpy.ok(context=self.context):
+            remaining = deadline - time.monotonic()
+            if remaining > SPIN_BEFORE_S:
+                time.sleep(remaining - SPIN_BEFORE_S)
+            while time.monotonic() < deadline:
+                pass
+            wake = time.monotonic()
+            self._lateness.append(wake - deadline)
+            deadline += period_s
+            if deadline < wake - period_s:  # far behind: do not try to replay wall time
+                deadline = wake + period_s
+            now = clock.now().nanoseconds
+            due = (now - t0) // period_ns + 1 - k  # samples whose time has come
+            if due < -1 or due > max_due:
+                # The clock jumped (sim time reset, stall): re-anchor, keep the gait state.
+                t0 = now - k * period_ns
+                due = 1
+                self.reanchors += 1
+            for _ in range(max(due, 0)):
+                try:
+                    self._publish_sample(t0 + k * period_ns)
+                except Exception as e:  # noqa: B902 - the loop must outlive any one sample
+                    if not self.context.ok() or not self._running:
+                        return  # shutting down: the context went away under us
+                    self.loop_errors += 1
+                    if self.loop_errors <= 3:
+                        self.get_logger().error(f'publishing a sample failed: {e!r}')
+                k += 1
+
+    def _publish_sample(self, stamp_ns: int):
+        with self._lock:
+            pos, vel = self._ref.tick()
+            phase = self._ref.phase
+            fault = self._ref.fault
+        if fault and not self._fault_logged:
+            self.get_logger().error(f'holding the last safe reference: {fault}')
+            self._fault_logged = True
+        msg = self._msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.position = list(pos)
+        msg.velocity = list(vel)
+        self._pub_ref.publish(msg)
+        self._phase_msg.data = phase if math.isfinite(phase) else 0.0
+        self._pub_phase.publish(self._phase_msg)
+        if self._pub_cmd is not None:
+            self._cmd_msg.data = list(pos)
+            self._pub_cmd.publish(self._cmd_msg)
+        self.samples_published += 1
+
+    # -- diagnostics -----------------------------------------------------------------------
+
+    def _publish_diagnostics(self):
+        now = time.monotonic()
+        t_prev, n_prev, lim_prev = self._window
+        n, lim = self.samples_published, self._ref.limit_events
+        self._window = (now, n, lim)
+        rate = (n - n_prev) / max(now - t_prev, 1e-9)
+        late = sorted(self._lateness)
+
+        def pct(q):
+            return 1e6 * late[min(int(q * len(late)), len(late) - 1)] if late else 0.0
+
+        ref = self._ref
+        level, message = DiagnosticStatus.OK, 'generating'
+        if not ref.enabled:
+            message = 'standing (disabled)'
+        warnings = []
+        if lim - lim_prev:
+            warnings.append(f'output limits acted in {lim - lim_prev} samples')
+        if self._running and rate < 0.99 * self.rate_hz and n_prev > 0:
+            warnings.append(f'rate {rate:.1f} Hz below {self.rate_hz} Hz')
+        if warnings:
+            level, message = DiagnosticStatus.WARN, '; '.join(warnings)
+        if ref.fault:
+            level, message = DiagnosticStatus.ERROR, f'holding last safe reference: {ref.fault}'
+        if self._running and (self._thread is None or not self._thread.is_alive()):
+            level, message = DiagnosticStatus.ERROR, 'the sample loop has stopped'
+        elif self.loop_errors:
+            level = max(level, DiagnosticStatus.WARN)
+            message += f'; {self.loop_errors} samples failed to publish'
+        status = DiagnosticStatus(level=level, name=f'{self.get_name()}: reference generator',
+                                  message=message, hardware_id=self.get_fully_qualified_name())
+        gen = ref._gait
+        values = {
+            'achieved_rate_hz': f'{rate:.2f}', 'rate_hz': str(self.rate_hz),
+            'tick_lateness_p50_us': f'{pct(0.5):.0f}', 'tick_lateness_p99_us': f'{pct(0.99):.0f}',
+            'tick_lateness_max_us': f'{pct(1.0):.0f}',
+            'limit_events': str(lim), 'limit_events_last_period': str(lim - lim_prev),
+            'limits_active': ','.join(j for j, a in zip(JOINTS, ref.limit_active) if a) or '-',
+            'integrator_guard_events': str(gen.guard_events), 'integrator_faults': str(
+                gen.faults), 'clock_reanchors': str(self.reanchors),
+            'enabled': str(ref.enabled), 'in_transition': str(ref.in_transition),
+            'omega_hz': f'{ref._omega:.4f}', 'phase': f'{ref.phase:.3f}',
+            'samples_published': str(n), 'loop_errors': str(self.loop_errors),
+        }
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._pub_diag.publish(arr)
+
+
+def main(args=None):
+    """Run the node until Ctrl-C or shutdown; exit 1 with a clear message on bad config."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = CocpgNode()
+        except (ConfigError, rclpy.exceptions.InvalidParameterValueException,
+                rclpy.exceptions.InvalidParameterTypeException,
+                rclpy.exceptions.ParameterException) as e:
+            print(f'cocpg_node: cannot start: {e}', file=sys.stderr)
+            return 1
+        node.start()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

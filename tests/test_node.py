@@ -1,0 +1,218 @@
+"""cocpg_node as users meet it: a separate process, reached over DDS with real rclpy."""
+
+import time
+
+from cocpg_core import analysis
+from cocpg_core.reference import DEFAULT_LIMITS
+from conftest import ROOT
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+RATE = 1000
+NAMES = ['right_hip', 'left_hip', 'right_knee', 'left_knee']
+VMAX = np.array(DEFAULT_LIMITS.max_velocity)
+
+
+@pytest.fixture(scope='module')
+def node():
+    """One generator process for the tests of this module, with the shipped params file."""
+    proc = start_node('--params-file', CONFIG)
+    probe = Probe()
+    ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=2000)
+    phase = probe.record(Float64, '/cocpg/phase', lambda m: m.data, depth=2000)
+    diag = probe.record(DiagnosticArray, '/diagnostics', lambda m: m, depth=10)
+    try:
+        probe.wait_for(lambda: len(probe.snapshot(ref)) > 100, 20.0, 'the first references')
+    except AssertionError:
+        out, err = stop_node(proc)
+        raise AssertionError(f'node did not publish; stderr:\n{err}') from None
+    client = probe.params()
+    yield {'proc': proc, 'probe': probe, 'ref': ref, 'phase': phase, 'diag': diag,
+           'client': client}
+    probe.close()
+    out, err = stop_node(proc)
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err, err
+
+
+def _since(node, t_mono):
+    return [m for t, m in node['probe'].snapshot(node['ref']) if t >= t_mono]
+
+
+def _arrays(samples):
+    """Return stamps (s, from the first sample: exact to the ns), positions, velocities."""
+    ns = np.array([s[0] for s in samples], dtype=np.int64)
+    stamps = (ns - ns[0]) * 1e-9
+    pos = np.array([s[2] for s in samples])
+    vel = np.array([s[3] for s in samples])
+    return stamps, pos, vel
+
+
+def _assert_no_jump(samples, slack=1e-9):
+    """No step between consecutive messages beyond what max_velocity allows."""
+    stamps, pos, _ = _arrays(samples)
+    assert np.all(np.isfinite(pos))
+    dt = np.diff(stamps)
+    assert np.all(dt > 0.0), 'stamps must increase'
+    steps = np.abs(np.diff(pos, axis=0))
+    allowed = VMAX[None, :] * dt[:, None] + slack
+    assert np.all(steps <= allowed), f'largest step {steps.max():.4g} rad'
+
+
+def test_publishes_99_percent_at_1khz_with_names_and_units(node):
+    t0 = time.monotonic()
+    time.sleep(5.0)
+    samples = [m for t, m in node['probe'].snapshot(node['ref']) if t0 <= t < t0 + 5.0]
+    stamps, pos, vel = _arrays(samples)
+    span = stamps[-1] - stamps[0]
+    expected = 5.0 * RATE
+    assert len(set(np.round(stamps, 6))) >= 0.99 * expected, (len(samples), span)
+    assert all(s[1] == NAMES for s in samples)
+    # Radians: hip flexion of the default gait spans about 42 deg = 0.73 rad.
+    assert 0.6 < np.ptp(pos[:, 0]) < 0.9 and np.abs(pos).max() < 2.0
+    # rad/s: the published velocity is the rate of change of the published position.
+    fd = np.diff(pos, axis=0) / np.diff(stamps)[:, None]
+    assert np.abs(fd - vel[1:]).max() < 1e-6
+    # Stamps are the times the samples stand for: 1 ms apart, to the nanosecond.
+    assert np.allclose(np.diff(stamps), 1.0 / RATE, atol=1e-9)
+    assert abs(analysis.stride_frequency(stamps, pos[:, 0]) - 0.9) < 0.01
+    phases = [p for t, p in node['probe'].snapshot(node['phase']) if t >= t0]
+    assert all(0.0 <= p < 1.0 for p in phases) and len(phases) > 0.9 * expected
+
+
+def test_diagnostics_report_rate_and_state(node):
+    probe = node['probe']
+    probe.wait_for(lambda: len(probe.snapshot(node['diag'])) >= 3, 10.0, 'diagnostics')
+    msg = probe.snapshot(node['diag'])[-1][1]
+    status = msg.status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    for key in ('achieved_rate_hz', 'tick_lateness_p99_us', 'limit_events',
+                'integrator_guard_events'):
+        assert key in values
+    assert float(values['achieved_rate_hz']) > 0.98 * RATE
+    assert status.level in (b'\x00', b'\x01')  # OK or WARN, never ERROR here
+
+
+@pytest.mark.parametrize('name, value', [('omega', 1.4), ('d11', 0.06), ('p1', 12.0)])
+def test_live_parameter_change_follows_without_jump(node, name, value):
+    probe, client = node['probe'], node['client']
+    before = probe.get_params(client, name)[0]
+    t_set = time.monotonic()
+    res = probe.set_params(client, **{name: value})
+    assert res[0].successful, res[0].reason
+    time.sleep(6.0)
+    samples = _since(node, t_set)
+    _assert_no_jump(samples)
+    stamps, pos, _ = _arrays(samples)
+    hip = pos[:, 0]
+    if name == 'omega':
+        # Follows within 2 strides: the strides after the first two at the new rate.
+        late = stamps >= stamps[0] + 2.0 / value
+        f = analysis.stride_frequency(stamps[late], hip[late])
+        assert abs(f / value - 1.0) < 0.01, f
+    elif name == 'd11':
+        late = stamps >= stamps[0] + 2.0 / 0.9
+        assert abs(np.degrees(np.ptp(hip[late])) - 42.0 * 0.0785 / value) < 1.0
+    else:
+        late = stamps >= stamps[0] + 2.0 / 0.9
+        mid = 0.5 * (np.degrees(hip[late]).max() + np.degrees(hip[late]).min())
+        assert abs(mid - 9.0 - (value - 6.1)) < 0.5
+    assert probe.set_params(client, **{name: before})[0].successful
+    time.sleep(2.0)
+
+
+@pytest.mark.parametrize('name, value, words', [
+    ('omega', 9.0, 'range'),
+    ('omega', float('nan'), ''),
+    ('omega', 'fast', 'type'),
+    ('sigma', 0.5, 'range'),
+    ('d11', True, 'type'),
+    ('rate_hz', 500, 'read-only'),
+    ('max_velocity', [1.0, 2.0], 'max_velocity'),
+    ('position_limits', [0.0] * 8, 'lower'),
+])
+def test_bad_values_are_rejected_with_a_reason_and_change_nothing(node, name, value, words):
+    probe, client = node['probe'], node['client']
+    before = probe.get_params(client, 'omega', 'd11', 'sigma')
+    res = probe.set_params(client, **{name: value})[0]
+    assert not res.successful
+    assert res.reason and words.lower() in res.reason.lower(), res.reason
+    assert probe.get_params(client, 'omega', 'd11', 'sigma') == before
+
+
+def test_whole_numbers_are_accepted_for_double_parameters(node):
+    # What `ros2 param set /cocpg p1 8` sends: an INTEGER for a double parameter.
+    probe, client = node['probe'], node['client']
+    res = probe.set_params(client, p1=8)[0]
+    assert res.successful, res.reason
+    assert probe.get_params(client, 'p1') == [8.0]
+    assert probe.set_params(client, p1=6.1)[0].successful
+
+
+def test_several_parameters_apply_together_or_not_at_all(node):
+    probe, client = node['probe'], node['client']
+    before = probe.get_params(client, 'omega', 'p1')
+    res = probe.set_params(client, atomically=True, omega=1.1, p1=99.0)[0]
+    assert not res.successful and 'p1' in res.reason
+    assert probe.get_params(client, 'omega', 'p1') == before
+    res = probe.set_params(client, atomically=True, omega=1.1, p1=7.0)[0]
+    assert res.successful, res.reason
+    assert probe.get_params(client, 'omega', 'p1') == [1.1, 7.0]
+    assert probe.set_params(client, atomically=True, omega=before[0], p1=before[1])[0].successful
+    time.sleep(1.5)
+
+
+def test_unknown_parameter_is_rejected(node):
+    probe, client = node['probe'], node['client']
+    res = probe.set_params(client, omgea=1.0)[0]
+    assert not res.successful and res.reason
+
+
+def _max_step(samples):
+    _, pos, _ = _arrays(samples)
+    return np.abs(np.diff(pos, axis=0)).max(axis=0)
+
+
+@pytest.mark.parametrize('service', ['reset_phase', 'perturb', 'enable'])
+def test_services_blend_without_jump(node, service):
+    probe = node['probe']
+    t_before = time.monotonic()
+    time.sleep(1.5)
+    normal = _max_step(_since(node, t_before))
+    t_call = time.monotonic()
+    if service == 'enable':
+        res = probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=False))
+        assert res.success, res.message
+        time.sleep(2.5)
+        standing = _since(node, time.monotonic() - 0.5)
+        _, pos, vel = _arrays(standing)
+        assert np.ptp(pos, axis=0).max() < 1e-9 and np.abs(vel).max() < 1e-9  # standing still
+        assert np.allclose(np.degrees(pos[-1]), [0.0, 0.0, 2.0, 2.0], atol=1e-6)
+        res = probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=True))
+        assert res.success, res.message
+    else:
+        res = probe.call(Trigger, f'/cocpg/{service}', Trigger.Request())
+        assert res.success, res.message
+    time.sleep(3.0)
+    samples = _since(node, t_call)
+    _assert_no_jump(samples)
+    # A blend, not a step: no sample-to-sample change much above what the gait itself makes.
+    assert np.all(_max_step(samples) <= 2.5 * normal + 1e-4), (_max_step(samples), normal)
+    if service == 'reset_phase':
+        phases = [p for t, p in probe.snapshot(node['phase']) if t >= t_call + 1.2]
+        # Phase 0 right after the blend (transition_time 1 s), then onwards at 0.9 Hz.
+        assert phases and phases[0] < 0.35
+
+
+def test_perturb_rejected_while_disabled(node):
+    probe = node['probe']
+    assert probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=False)).success
+    res = probe.call(Trigger, '/cocpg/perturb', Trigger.Request())
+    assert not res.success and 'disabled' in res.message
+    assert probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=True)).success
+    time.sleep(1.5)

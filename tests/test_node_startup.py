@@ -1,0 +1,74 @@
+"""cocpg_node start-up: params files that load, and bad ones that fail clearly and fast."""
+
+import importlib.util
+import os
+import time
+
+from conftest import ROOT
+import pytest
+from ros_helpers import CONFIG, Probe, start_node, stop_node
+
+
+def _run_to_exit(*ros_args, timeout=20.0):
+    proc = start_node(*ros_args)
+    try:
+        proc.wait(timeout=timeout)
+    except Exception:
+        stop_node(proc)
+        raise AssertionError('the node did not exit on a bad configuration') from None
+    return proc.returncode, proc.stderr.read()
+
+
+@pytest.mark.parametrize('yaml_text, words', [
+    ('cocpg:\n  ros__parameters:\n    omega: 9.0\n', 'omega'),
+    ('cocpg:\n  ros__parameters:\n    omgea: 1.0\n', 'omgea'),
+    ('cocpg:\n  ros__parameters:\n    rate_hz: 5000\n', 'rate_hz'),
+    ('cocpg:\n  ros__parameters:\n    standing_pose: [0.0, 0.0, 100.0, 2.0]\n',
+     'standing_pose'),
+])
+def test_bad_params_file_fails_at_start_naming_the_value(tmp_path, yaml_text, words):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml_text)
+    t0 = time.monotonic()
+    rc, err = _run_to_exit('--params-file', str(path))
+    assert rc != 0
+    assert words in err, err
+    assert time.monotonic() - t0 < 15.0
+
+
+def test_params_file_with_whole_numbers_loads(tmp_path):
+    path = tmp_path / 'ints.yaml'
+    path.write_text('cocpg:\n  ros__parameters:\n    omega: 1\n    p1: 5\n'
+                    '    max_velocity: [8, 8, 14, 14]\n')
+    proc = start_node('--params-file', str(path))
+    probe = Probe('probe_ints')
+    try:
+        client = probe.params()
+        assert probe.get_params(client, 'omega', 'p1') == [1.0, 5.0]
+    finally:
+        probe.close()
+        out, err = stop_node(proc)
+    assert proc.returncode == 0, err
+
+
+def test_launch_file_is_importable():
+    launch = pytest.importorskip('launch')
+    pytest.importorskip('launch_ros')
+    spec = importlib.util.spec_from_file_location(
+        'cocpg_launch', os.path.join(ROOT, 'launch', 'cocpg.launch.py'))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert isinstance(mod.generate_launch_description(), launch.LaunchDescription)
+
+
+
+def test_shipped_params_file_loads_and_names_are_known():
+    proc = start_node('--params-file', CONFIG)
+    probe = Probe('probe_config')
+    try:
+        client = probe.params()
+        assert probe.get_params(client, 'omega', 'rate_hz') == [0.9, 1000]
+    finally:
+        probe.close()
+        out, err = stop_node(proc)
+    assert proc.returncode == 0, err
