@@ -72,10 +72,15 @@ class LockedCycle:
         Return the gait phase in [0, 1) of the oscillator state ``(x1, x2)``.
 
         The phase of the nearest point of the cycle (nearest sample, refined on the segment
-        to its nearer neighbour): exact on the cycle, the closest-point projection off it.
-        The same function serves the left oscillator, whose phase is offset by
-        ``left_lag``.
+        to its nearer neighbour): exact on the cycle, the closest-point projection off it,
+        where it is only meaningful close to the cycle (inside the loop the nearest point can
+        jump).  The same function serves the left oscillator, whose phase is offset by
+        ``left_lag``.  See :meth:`phase_and_distance`.
         """
+        return self.phase_and_distance(x1, x2)[0]
+
+    def phase_and_distance(self, x1: float, x2: float) -> Tuple[float, float]:
+        """Return ``(phase_of(x1, x2), distance to the cycle / width of the cycle in x1)``."""
         pts = self.states[:, :2]
         d = (pts[:, 0] - x1) ** 2 + (pts[:, 1] - x2) ** 2
         n = len(pts)
@@ -88,7 +93,14 @@ class LockedCycle:
         if den > 0.0:
             w = ((x1 - pts[i, 0]) * seg[0] + (x2 - pts[i, 1]) * seg[1]) / den
             w = min(max(w, 0.0), 1.0)
-        return ((i + sign * w) / n) % 1.0
+        px, py = pts[i] + w * seg
+        dist = float(np.hypot(x1 - px, x2 - py)) / self.width
+        return ((i + sign * w) / n) % 1.0, dist
+
+    @property
+    def width(self) -> float:
+        """Return the width of the cycle along x1 (model units)."""
+        return float(np.ptp(self.states[:, 0]))
 
 
 def point_on_cycle(a: float, b: float, c: float) -> Tuple[float, float]:
@@ -186,7 +198,9 @@ def locked_cycle(params_or_shape) -> LockedCycle:
     Found once per shape ``(a, b, c, gamma, sigma, k)``: the right oscillator starts on
     F = 0, the left one half an uncoupled period behind, and the coupled model is integrated
     with RK4 at ``CALIBRATION_STEPS`` steps per period, ``CALIBRATION_PERIODS`` periods at a
-    time, until the left/right lag changes by less than 1e-4 of a period.  About 0.2 s.
+    time, until the left/right lag changes by less than 1e-4 of a period.  0.1 to 0.3 s for
+    most shapes, up to about 8 s at the slowest corners of the ranges (weak sigma with large
+    k * gamma); cached per shape.
     """
     if isinstance(params_or_shape, CocpgParams):
         shape = params_or_shape.shape

@@ -12,6 +12,9 @@ from .params import CocpgParams
 
 RATE_MIN_HZ = 1.0      # lowest stepping rate accepted (Hz)
 RATE_MAX_HZ = 100000.0  # highest stepping rate accepted (Hz)
+PHASE_ANCHOR_TICKS = 10  # ticks between pulls of the phase counter towards the cycle
+PHASE_ANCHOR_GAIN = 0.1  # share of the phase error removed per pull
+PHASE_ANCHOR_DISTANCE = 0.02  # pull only this close to the cycle (share of its width)
 
 
 def check_state(state: Iterable[float], what: str = 'state') -> Tuple[float, ...]:
@@ -40,8 +43,10 @@ class Generator:
         Ticks per second of real time.
     state : sequence of 4 float, optional
         Initial state in model coordinates; default: on the locked cycle at ``phase``.
-    phase : float
-        Initial gait phase when ``state`` is not given (0 = right hip maximum flexion).
+    phase : float, optional
+        Initial gait phase (0 = right hip maximum flexion).  Without ``state`` the state is
+        put on the cycle there (default 0); with ``state`` it starts the phase counter
+        (default: the projection of the state onto the cycle).
 
     Notes
     -----
@@ -52,7 +57,7 @@ class Generator:
     """
 
     def __init__(self, params: CocpgParams, rate_hz: float,
-                 state: Optional[Sequence[float]] = None, phase: float = 0.0):
+                 state: Optional[Sequence[float]] = None, phase: Optional[float] = None):
         if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)) or not (
                 RATE_MIN_HZ <= rate_hz <= RATE_MAX_HZ):
             raise ValueError(f'rate_hz must be a number in [{RATE_MIN_HZ:g}, {RATE_MAX_HZ:g}] '
@@ -60,14 +65,18 @@ class Generator:
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
         self.ticks = 0
+        self._pull = 0.0
         self.guard_events = 0
         self.faults = 0
         self._params = None
         self.set_params(params)
         if state is None:
-            self.state = self.cycle.state_at(phase)
+            self._phase = 0.0 if phase is None else float(phase) % 1.0
+            self.state = self.cycle.state_at(self._phase)
         else:
             self.state = check_state(state, 'initial state')
+            self._phase = (self.cycle.phase_of(self.state[0], self.state[1]) if phase is None
+                           else float(phase) % 1.0)
 
     @property
     def params(self) -> CocpgParams:
@@ -106,6 +115,7 @@ class Generator:
         x1, x2, x3, x4 = self.state
         h = self.h
         guarded = False
+        advanced = 0.0
         for _ in range(self.substeps):
             x1, x2, x3, x4, taken = self._step(x1, x2, x3, x4, h)
             if taken == 0.0:
@@ -113,9 +123,22 @@ class Generator:
                 self.faults += 1
                 return False
             guarded = guarded or taken != h
+            advanced += taken
         self.ticks += 1
         self.guard_events += guarded
         self.state = (x1, x2, x3, x4)
+        # The phase counter advances with model time (exact on the cycle, continuous always).
+        # Near the cycle it is pulled towards the projected phase, which absorbs the phase
+        # shift a perturbation leaves; the pull never makes the phase run slower than half or
+        # faster than twice its nominal speed, so the phase stays monotonic and smooth.
+        nominal = advanced / self.cycle.period
+        if self.ticks % PHASE_ANCHOR_TICKS == 0:
+            target, dist = self.cycle.phase_and_distance(x1, x2)
+            err = (target - self._phase + 0.5) % 1.0 - 0.5
+            self._pull = PHASE_ANCHOR_GAIN * err / PHASE_ANCHOR_TICKS if (
+                dist < PHASE_ANCHOR_DISTANCE) else 0.0
+        pull = min(max(self._pull, -0.5 * nominal), nominal)
+        self._phase = (self._phase + nominal + pull) % 1.0
         return True
 
     def derivative(self) -> np.ndarray:
@@ -132,8 +155,12 @@ class Generator:
         return joint_velocities(self.state, self.derivative(), self._params)
 
     def phase(self) -> float:
-        """Return the right leg's gait phase in [0, 1) (0 = right hip maximum flexion)."""
-        return self.cycle.phase_of(self.state[0], self.state[1])
+        """
+        Return the right leg's gait phase in [0, 1) (0 = right hip maximum flexion).
+
+        Continuous in time: a counter advanced by model time, anchored to the cycle near it.
+        """
+        return self._phase
 
     def perturb(self, delta: Sequence[float]) -> None:
         """Add a pulse ``delta`` (model coordinates) to the state, as in Section 3.1.2."""
@@ -143,3 +170,4 @@ class Generator:
     def reset(self, phase: float = 0.0) -> None:
         """Put the state on the locked cycle at gait phase ``phase``, hips in anti-phase."""
         self.state = self.cycle.state_at(phase)
+        self._phase = float(phase) % 1.0

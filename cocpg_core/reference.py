@@ -224,7 +224,7 @@ class Reference:
             self._ramp_ticks, self._ramp_len = 0, self._transition_ticks
         if params.shape != old.shape:
             new = Generator(params.replace(omega=self._omega), self.rate_hz,
-                            state=self._gait.state)
+                            state=self._gait.state, phase=self._gait.phase())
             self._switch_gait(new)
 
     def _switch_gait(self, new: Generator) -> None:
@@ -257,7 +257,7 @@ class Reference:
         Raises ValueError if the pulse is not 4 finite numbers or would leave the box.
         """
         new = Generator(self._gait.params.replace(omega=self._omega), self.rate_hz,
-                        state=self._gait.state)
+                        state=self._gait.state, phase=self._gait.phase())
         new.perturb(delta)
         self._switch_gait(new)
 

@@ -46,6 +46,9 @@ SPIN_BEFORE_S = 150e-6
 # (a stalled process or a clock jump): catching up seconds of gait at once is not useful.
 MAX_CATCH_UP_S = 0.25
 LATENESS_WINDOW = 2000  # samples kept for the lateness percentiles
+# Largest perturbation component (model coordinates): the paper's pulse of 45 fits; larger
+# ones only take the model further from the cycle, where the output limits then act.
+MAX_PULSE = 50.0
 DEG = math.pi / 180.0
 
 DOUBLE_ARRAYS = {
@@ -214,9 +217,9 @@ class CocpgNode(Node):
             if not limits.lower[j] <= pose <= limits.upper[j]:
                 raise ConfigError(f'standing_pose of {joint} ({arrays["standing_pose"][j]:g} '
                                   f'deg) is outside its position_limits')
-        if any(abs(v) > 1000.0 for v in arrays['perturbation']):
-            raise ConfigError('perturbation: each component must be within [-1000, 1000] '
-                              '(model coordinates)')
+        if any(abs(v) > MAX_PULSE for v in arrays['perturbation']):
+            raise ConfigError(f'perturbation: each component must be within [-{MAX_PULSE:g}, '
+                              f'{MAX_PULSE:g}] (model coordinates; the paper\'s pulse is 45)')
         try:
             locked_cycle(params)  # cached per shape; a new shape takes up to a few seconds
         except RuntimeError as e:

@@ -16,3 +16,16 @@ cocpg:
     sigma: -2.0     # hip coupling (negative: left and right hips in anti-phase)
     theta: 2.4      # knee map constant (Eq. 26)
     k: 0.64         # oscillator gain (Eq. 23)
+
+    # Node parameters (docs/NODE.md).
+    rate_hz: 1000              # samples per second (read-only, 100..2000)
+    joint_names: [right_hip, left_hip, right_knee, left_knee]   # read-only
+    transition_time: 1.0       # s: ramps and cross-fades of every change, reset, perturb, enable
+    max_velocity: [8.0, 8.0, 14.0, 14.0]           # rad/s per joint (hips, knees)
+    max_acceleration: [150.0, 150.0, 400.0, 400.0]  # rad/s^2 per joint
+    # [lower, upper] per joint in rad: hips -35..60 deg, knees -5..90 deg.
+    position_limits: [-0.6109, 1.0472, -0.6109, 1.0472, -0.0873, 1.5708, -0.0873, 1.5708]
+    standing_pose: [0.0, 0.0, 2.0, 2.0]            # deg, held when disabled
+    perturbation: [1.0, 0.0, 0.0, 0.0]             # model coordinates, added by ~/perturb
+    publish_forward_command: false                 # also ~/commands (Float64MultiArray)
+    start_enabled: true        # blend from the standing pose into the gait at start

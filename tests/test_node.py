@@ -135,6 +135,8 @@ def test_live_parameter_change_follows_without_jump(node, name, value):
     ('rate_hz', 500, 'read-only'),
     ('max_velocity', [1.0, 2.0], 'max_velocity'),
     ('position_limits', [0.0] * 8, 'lower'),
+    ('perturbation', [60.0, 0.0, 0.0, 0.0], 'perturbation'),
+    ('perturbation', [1.0, 0.0, 0.0], 'perturbation'),
 ])
 def test_bad_values_are_rejected_with_a_reason_and_change_nothing(node, name, value, words):
     probe, client = node['probe'], node['client']

@@ -165,3 +165,21 @@ def test_bad_limits_are_refused(kwargs, words):
     base.update(kwargs)
     with pytest.raises(ValueError, match=words):
         Limits(**base)
+
+
+def test_published_phase_is_continuous_through_a_perturbation():
+    ref = Reference(CocpgParams(), RATE, transition_time=0.5)
+    phases = []
+    for n, action in ((3000, None), (8000, lambda: ref.perturb((3.0, -1.0, 0.0, 0.0)))):
+        if action:
+            action()
+        for _ in range(n):
+            ref.tick()
+            phases.append(ref.phase)
+    step = np.diff(np.unwrap(2 * np.pi * np.array(phases))) / (2 * np.pi)
+    nominal = 0.9 * DT
+    assert np.all(step[10:] >= 0.5 * nominal - 1e-12)
+    assert np.all(step[10:] <= 2.0 * nominal + 1e-12)
+    gen = ref._gait
+    err = (gen.cycle.phase_of(*gen.state[:2]) - gen.phase() + 0.5) % 1.0 - 0.5
+    assert abs(err) < 0.005  # re-anchored to the cycle after the perturbation
