@@ -7,8 +7,8 @@ several per cent.  So the period of the locked cycle is measured once per shape,
 time is mapped to model time by ``dtau/dt = omega * T_cycle`` (docs/MODEL.md, Eq. 23).
 """
 
+from collections import OrderedDict
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Tuple
 
 import numpy as np
@@ -134,7 +134,27 @@ def _run(step, y, h, n):
     return out
 
 
-@lru_cache(maxsize=128)
+_CACHE: 'OrderedDict[Tuple[float, ...], LockedCycle]' = OrderedDict()
+CACHE_SIZE = 128  # shapes kept
+
+
+def compute_locked_cycle(shape: Tuple[float, ...]) -> LockedCycle:
+    """Find the locked cycle of ``shape`` without the cache (see :func:`locked_cycle`)."""
+    return _locked_cycle(tuple(float(v) for v in shape))
+
+
+def store_locked_cycle(shape: Tuple[float, ...], cycle: LockedCycle) -> None:
+    """Put a cycle computed elsewhere (another process) into the cache."""
+    _CACHE[tuple(float(v) for v in shape)] = cycle
+    while len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+
+
+def is_cached(shape: Tuple[float, ...]) -> bool:
+    """Return True if the locked cycle of ``shape`` is already known."""
+    return tuple(float(v) for v in shape) in _CACHE
+
+
 def _locked_cycle(shape: Tuple[float, ...]) -> LockedCycle:
     a, b, c, gamma, sigma, k = shape
     # 1. One uncoupled oscillator from a point of F = 0, once around: its period T1.
@@ -208,7 +228,10 @@ def locked_cycle(params_or_shape) -> LockedCycle:
         shape = tuple(float(v) for v in params_or_shape)
     if len(shape) != len(SHAPE_NAMES):
         raise ValueError(f'shape must be the {len(SHAPE_NAMES)} values {SHAPE_NAMES}')
-    return _locked_cycle(shape)
+    if shape not in _CACHE:
+        store_locked_cycle(shape, _locked_cycle(shape))
+    _CACHE.move_to_end(shape)
+    return _CACHE[shape]
 
 
 def time_scale(params: CocpgParams) -> float:

@@ -17,13 +17,16 @@ that fell due, so model time never drifts from the clock.
 """
 
 from collections import deque
+from concurrent.futures import ProcessPoolExecutor
 import math
+import multiprocessing
+import os
 import sys
 import threading
 import time
 from typing import List, Optional
 
-from cocpg_core.cycle import locked_cycle
+from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS, Limits,
                                   Reference)
@@ -40,8 +43,9 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 NODE_NAME = 'cocpg'
-# Sleep until this long before a deadline, then spin: time.sleep overshoots by ~0.1 ms.
-SPIN_BEFORE_S = 150e-6
+# Sleep until this long before a deadline, then spin: time.sleep overshoots by 50-100 us.
+# The spin costs about SPIN_BEFORE_S * rate_hz of a core (10 % at 1 kHz for 100 us).
+SPIN_BEFORE_S = 60e-6
 # A wake-up that finds more than this many samples due re-anchors instead of catching up
 # (a stalled process or a clock jump): catching up seconds of gait at once is not useful.
 MAX_CATCH_UP_S = 0.25
@@ -49,6 +53,8 @@ LATENESS_WINDOW = 2000  # samples kept for the lateness percentiles
 # Largest perturbation component (model coordinates): the paper's pulse of 45 fits; larger
 # ones only take the model further from the cycle, where the output limits then act.
 MAX_PULSE = 50.0
+GIL_SWITCH_INTERVAL_S = 1e-4
+WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thread
 DEG = math.pi / 180.0
 
 DOUBLE_ARRAYS = {
@@ -140,6 +146,7 @@ class CocpgNode(Node):
         self._window = (time.monotonic(), 0, 0)  # wall time, samples, limit events
         self._fault_logged = False
         self._running = False
+        self._pool = None
         self._thread: Optional[threading.Thread] = None
         self.create_timer(1.0, self._publish_diagnostics)
 
@@ -173,6 +180,10 @@ class CocpgNode(Node):
         d('publish_forward_command', False, _descriptor(
             'also publish the positions as std_msgs/Float64MultiArray on ~/commands (for '
             'ros2_control forward-command position controllers); read-only', read_only=True))
+        d('realtime_priority', 0, _descriptor(
+            'SCHED_FIFO priority of the sample thread (1..98; 0 = normal scheduling). Needs '
+            'CAP_SYS_NICE or an rtprio limit; if refused the node warns and runs normally; '
+            'read-only', read_only=True, lo=0, hi=98, integer=True))
         d('start_enabled', True, _descriptor(
             'start walking (blending in from the standing pose) instead of standing; '
             'read-only', read_only=True))
@@ -219,15 +230,40 @@ class CocpgNode(Node):
                                   f'deg) is outside its position_limits')
         if any(abs(v) > MAX_PULSE for v in arrays['perturbation']):
             raise ConfigError(f'perturbation: each component must be within [-{MAX_PULSE:g}, '
-                              f'{MAX_PULSE:g}] (model coordinates; the paper\'s pulse is 45)')
+                              f'{MAX_PULSE:g}] (model coordinates; the pulse of the paper is 45)')
         try:
-            locked_cycle(params)  # cached per shape; a new shape takes up to a few seconds
+            self._calibrate(params.shape)
         except RuntimeError as e:
             raise ConfigError(f'shape {dict(zip(SHAPE_NAMES, params.shape))} gives no '
                               f'locked gait: {e}') from None
         return {'params': params, 'limits': limits, 'transition_time':
                 float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
                 'perturbation': arrays['perturbation']}
+
+    def _calibrate(self, shape) -> None:
+        """
+        Make sure the locked cycle of ``shape`` is known (0.1 s to 8 s for a new shape).
+
+        A new shape is calibrated in a worker process: done in this process it would hold
+        the GIL and delay the sample thread by milliseconds.  Waiting for the worker
+        releases the GIL.  Before the node runs (at start) it is computed here.
+        """
+        if is_cached(shape):
+            return
+        if not getattr(self, '_running', False):
+            locked_cycle(shape)
+            return
+        if self._pool is None:
+            self._start_pool()
+        store_locked_cycle(shape, self._pool.submit(compute_locked_cycle, shape).result())
+
+    def _start_pool(self) -> None:
+        # A spawned (not forked: DDS threads) worker at low priority, warmed up at once so
+        # that its imports do not compete with the sample thread when a shape changes.
+        self._pool = ProcessPoolExecutor(max_workers=1, initializer=os.nice,
+                                         initargs=(WORKER_NICENESS,),
+                                         mp_context=multiprocessing.get_context('spawn'))
+        self._pool.submit(is_cached, (0.0,) * 6)
 
     def _pre_set(self, parameters: List[Parameter]) -> List[Parameter]:
         return [_as_doubles(p) if p.name in self._double_names | self._array_names else p
@@ -306,34 +342,56 @@ class CocpgNode(Node):
         self._running = True
         self._thread = threading.Thread(target=self._loop, name='cocpg_loop', daemon=True)
         self._thread.start()
+        self._start_pool()
 
     def stop(self) -> None:
         """Stop the sample thread and wait for it."""
         self._running = False
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+
+    def _set_realtime(self) -> None:
+        prio = int(self.get_parameter('realtime_priority').value)
+        if prio <= 0:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # this thread only
+            self.get_logger().info(f'sample thread runs with SCHED_FIFO priority {prio}')
+        except (OSError, AttributeError) as e:
+            self.get_logger().warning(f'realtime_priority {prio} refused ({e}); running with '
+                                      'normal scheduling')
 
     def _loop(self):
+        self._set_realtime()
         period_ns = 1_000_000_000 // self.rate_hz
         period_s = 1.0 / self.rate_hz
         max_due = max(int(MAX_CATCH_UP_S * self.rate_hz), 1)
         clock = self.get_clock()
         t0 = clock.now().nanoseconds
         k = 0  # next sample index; sample k stands for t0 + k * period
-        deadline = time.monotonic()
         while self._running and rclpy.ok(context=self.context):
-            remaining = deadline - time.monotonic()
+            # Wake when the next sample's time comes.  On the system clock the deadline is
+            # taken from the stamp grid itself, so after a stall the wake-ups fall back onto
+            # it; on sim time (which need not run at wall speed) poll once a period.
+            sim = clock.ros_time_is_active
+            stamp = t0 + k * period_ns
+            mono = time.monotonic()
+            if sim:
+                deadline = mono + period_s
+            else:
+                deadline = mono + (stamp - clock.now().nanoseconds) * 1e-9
+            remaining = deadline - mono
             if remaining > SPIN_BEFORE_S:
                 time.sleep(remaining - SPIN_BEFORE_S)
             while time.monotonic() < deadline:
                 pass
-            wake = time.monotonic()
-            self._lateness.append(wake - deadline)
-            deadline += period_s
-            if deadline < wake - period_s:  # far behind: do not try to replay wall time
-                deadline = wake + period_s
             now = clock.now().nanoseconds
             due = (now - t0) // period_ns + 1 - k  # samples whose time has come
+            if due > 0 and not sim:
+                # Lateness against the stamp of the first due sample: what a controller sees.
+                self._lateness.append((now - stamp) * 1e-9)
             if due < -1 or due > max_due:
                 # The clock jumped (sim time reset, stall): re-anchor, keep the gait state.
                 t0 = now - k * period_ns
@@ -424,6 +482,10 @@ class CocpgNode(Node):
 
 def main(args=None):
     """Run the node until Ctrl-C or shutdown; exit 1 with a clear message on bad config."""
+    # The sample thread shares the GIL with the executor thread (parameter callbacks, a
+    # shape's calibration).  Python's default switch interval of 5 ms would let a busy
+    # callback hold the sample thread back for that long; 0.1 ms bounds the wait.
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     rclpy.init(args=args)
     node = None
     try:

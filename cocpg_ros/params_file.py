@@ -15,7 +15,7 @@ NODE_NAME = 'cocpg'
 NODE_ONLY_PARAMETERS = frozenset({
     'rate_hz', 'joint_names', 'transition_time', 'max_velocity', 'max_acceleration',
     'position_limits', 'perturbation', 'publish_forward_command', 'use_sim_time',
-    'start_enabled', 'standing_pose',
+    'start_enabled', 'standing_pose', 'realtime_priority',
 })
 
 

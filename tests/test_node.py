@@ -4,7 +4,6 @@ import time
 
 from cocpg_core import analysis
 from cocpg_core.reference import DEFAULT_LIMITS
-from conftest import ROOT
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest

@@ -61,13 +61,33 @@ def test_launch_file_is_importable():
     assert isinstance(mod.generate_launch_description(), launch.LaunchDescription)
 
 
-
 def test_shipped_params_file_loads_and_names_are_known():
     proc = start_node('--params-file', CONFIG)
     probe = Probe('probe_config')
     try:
         client = probe.params()
         assert probe.get_params(client, 'omega', 'rate_hz') == [0.9, 1000]
+    finally:
+        probe.close()
+        out, err = stop_node(proc)
+    assert proc.returncode == 0, err
+
+
+def test_forward_command_output_carries_the_positions():
+    from std_msgs.msg import Float64MultiArray
+    from sensor_msgs.msg import JointState
+    from ros_helpers import joint_state
+    proc = start_node('--params-file', CONFIG, '-p', 'publish_forward_command:=true')
+    probe = Probe('probe_cmd')
+    cmds = probe.record(Float64MultiArray, '/cocpg/commands', lambda m: list(m.data))
+    refs = probe.record(JointState, '/cocpg/reference', joint_state)
+    try:
+        probe.wait_for(lambda: len(probe.snapshot(cmds)) > 200 and len(probe.snapshot(refs))
+                       > 200, 20.0, 'commands and references')
+        positions = {tuple(m[2]) for _, m in probe.snapshot(refs)}
+        recent = [tuple(c) for _, c in probe.snapshot(cmds)[-100:]]
+        assert all(len(c) == 4 for c in recent)
+        assert sum(c in positions for c in recent) >= 90  # the same samples, in the same order
     finally:
         probe.close()
         out, err = stop_node(proc)

@@ -159,9 +159,9 @@ def test_not_finite_target_holds_the_last_safe_reference():
     ({'lower': (math.nan,) * 4}, '4 finite'),
 ])
 def test_bad_limits_are_refused(kwargs, words):
-    base = dict(lower=DEFAULT_LIMITS.lower, upper=DEFAULT_LIMITS.upper,
-                max_velocity=DEFAULT_LIMITS.max_velocity,
-                max_acceleration=DEFAULT_LIMITS.max_acceleration)
+    base = {'lower': DEFAULT_LIMITS.lower, 'upper': DEFAULT_LIMITS.upper,
+            'max_velocity': DEFAULT_LIMITS.max_velocity,
+            'max_acceleration': DEFAULT_LIMITS.max_acceleration}
     base.update(kwargs)
     with pytest.raises(ValueError, match=words):
         Limits(**base)

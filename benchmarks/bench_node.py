@@ -1,0 +1,660 @@
+"""
+Benchmark the running node: achieved rate, message loss, tick lateness and CPU share.
+
+What it measures, for ``cocpg_node`` (``config/cocpg.yaml``) at 1 kHz and at 2 kHz, and for
+a baseline at the same rates, each configuration in its own node process, in one run:
+
+1. Achieved rate, seen by a subscriber in a separate process: messages received per second
+   of the measured window, and from the header stamps, (unique stamps - 1) / stamp span.
+   Message loss: the stamps expected on the grid ``first + k / rate`` between the first and
+   the last stamp received, minus the unique stamps received.  The node publishes every
+   grid sample (a late wake-up catches up), so its losses are transport losses; for the
+   baseline, whose rcl timer skips the periods it missed, the skipped grid points (recorded
+   by the baseline itself) are counted apart as never published.
+2. Tick lateness, node side: every ``/diagnostics`` message received in the window
+   (``tick_lateness_p50_us``, ``_p99_us``, ``_max_us``, each over the node's last 2000
+   samples); reported as the median over messages of p50 and of p99, and the max of max.
+3. Receive delay, subscriber side: receive time (``time.time()`` at the start of the
+   subscription callback) minus header stamp (ROS time, which is system time here), p50,
+   p99 and max.  The stamp is the sample's nominal time, so the delay adds the tick lateness,
+   the sample computation, DDS transport and the subscriber's own wake-up.
+4. CPU share of the node process: utime + stime from ``/proc/<pid>/stat`` at the start and
+   the end of the window (after a warm-up), divided by the wall time, in per cent of one
+   core.  The subscriber's share is shown too, to check that it was not the bottleneck.
+5. The baseline: a plain rclpy timer node written here (``create_timer(1 / rate)`` in a
+   SingleThreadedExecutor) publishing the same JointState with 4 joints, same QoS (reliable,
+   depth 10).  rclpy 7 gives a timer callback no expected call time, so its stamp is the
+   timer's grid point (``now + time_until_next_call() - period``, rounded to the grid of the
+   first call), which makes its receive delay comparable with the node's.  Same metrics
+   except the node-side lateness; ratios cocpg_node / baseline for rate, CPU and p99 delay.
+6. Targets at 1 kHz, PASS or FAIL: rate >= 999.5 Hz (both the received and the stamp rate),
+   node-side p99 lateness <= 200 us (median over diagnostics messages), CPU <= 25 % of one
+   core.
+
+Run from the repository root (about 4 x (duration + 8) s, so 5 minutes at the default 60 s)::
+
+    export ROS_DOMAIN_ID=61 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_node.py [--duration 60]
+
+Per configuration it starts the subscriber (this script again, ``--role subscriber``, which
+writes stamps and receive times to ``.npy`` files in a temporary directory), then the node
+(the baseline is this script with ``--role baseline``), waits for the first message, warms
+up, measures, and stops both with SIGINT.  Progress goes to stderr, the results to stdout as
+Markdown tables.  The exit status is 0 if all 1 kHz targets are met, 1 if not.
+"""
+
+import argparse
+import os
+import platform
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.utilities import get_rmw_implementation_identifier
+from sensor_msgs.msg import JointState
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
+NODE_TOPIC = '/cocpg/reference'
+BASELINE_NAME = 'bench_baseline'
+BASELINE_TOPIC = f'/{BASELINE_NAME}/reference'
+JOINT_NAMES = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
+PUB_DEPTH = 10            # publisher history, as the node's (reliable, keep last)
+SUB_DEPTH = 1000          # subscriber history: a slow callback should not drop samples
+READY_TIMEOUT_S = 60.0    # wait this long for the first message (startup + discovery)
+STOP_TIMEOUT_S = 10.0     # SIGINT, then kill after this long
+DIAG_KEYS = ('achieved_rate_hz', 'tick_lateness_p50_us', 'tick_lateness_p99_us',
+             'tick_lateness_max_us', 'samples_published', 'clock_reanchors', 'loop_errors')
+TARGET_RATE_HZ = 999.5    # at 1 kHz
+TARGET_P99_US = 200.0     # node-side lateness, median over diagnostics messages
+TARGET_CPU_PCT = 25.0     # of one core
+CLK_TCK = os.sysconf('SC_CLK_TCK')
+
+
+def progress(msg):
+    """
+    Print a progress line to stderr.
+
+    Parameters
+    ----------
+    msg : str
+        The line to print.
+
+    """
+    print(f'[bench_node {time.strftime("%H:%M:%S")}] {msg}', file=sys.stderr, flush=True)
+
+
+# -- subscriber role ------------------------------------------------------------------------
+
+def run_subscriber(out_dir, topic):
+    """
+    Record stamps and receive times of ``topic`` and all diagnostics until SIGINT.
+
+    Writes ``ref.npy`` (int64, one row per message: stamp ns, receive ns from
+    ``time.time_ns()``) and ``diag.npy`` (float64, one row per diagnostics message: receive
+    time s, then the values named in ``DIAG_KEYS``) to ``out_dir``, and creates
+    ``out_dir/ready`` when the first message of ``topic`` arrives.
+
+    Parameters
+    ----------
+    out_dir : str
+        Existing directory for the output files.
+    topic : str
+        The JointState topic to record.
+
+    Returns
+    -------
+    int
+        Exit status, 0.
+
+    """
+    rclpy.init()
+    node = Node('bench_subscriber')
+    stamps, recv, diag = [], [], []
+    ready_path = os.path.join(out_dir, 'ready')
+
+    def on_ref(msg):
+        t = time.time_ns()
+        if not recv:
+            open(ready_path, 'w').close()
+        stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        recv.append(t)
+
+    def on_diag(msg):
+        t = time.time()
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if all(k in values for k in DIAG_KEYS):
+                diag.append([t] + [float(values[k]) for k in DIAG_KEYS])
+
+    qos = QoSProfile(depth=SUB_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(JointState, topic, on_ref, qos)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        np.save(os.path.join(out_dir, 'ref.npy'),
+                np.array([stamps, recv], dtype=np.int64).reshape(2, -1).T)
+        np.save(os.path.join(out_dir, 'diag.npy'),
+                np.array(diag, dtype=np.float64).reshape(-1, 1 + len(DIAG_KEYS)))
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# -- baseline role --------------------------------------------------------------------------
+
+def run_baseline(rate_hz, out_dir):
+    """
+    Publish JointState with 4 joints from a plain rclpy timer at ``rate_hz`` until SIGINT.
+
+    At exit it writes ``skipped.npy`` to ``out_dir`` (int64, the grid stamps the timer
+    skipped because a call came more than a period late), so that the benchmark can tell
+    samples never published from samples lost in transport.
+
+    Parameters
+    ----------
+    rate_hz : int
+        Timer rate (Hz); the timer period is ``1 / rate_hz``.
+    out_dir : str
+        Existing directory for ``skipped.npy``.
+
+    Returns
+    -------
+    int
+        Exit status, 0.
+
+    """
+    rclpy.init()
+    node = Node(BASELINE_NAME)
+    qos = QoSProfile(depth=PUB_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(JointState, '~/reference', qos)
+    clock = node.get_clock()
+    msg = JointState()
+    msg.name = list(JOINT_NAMES)
+    grid = {}  # 't0': stamp of the first call (ns); later calls are rounded to its grid
+    skipped = []  # (first skipped stamp, count)
+    timer = None
+
+    def tick():
+        until = timer.time_until_next_call()
+        now = clock.now().nanoseconds
+        period = timer.timer_period_ns
+        nominal = now + until - period  # the grid point this call is for
+        t0 = grid.setdefault('t0', nominal)
+        stamp = t0 + (nominal - t0 + period // 2) // period * period
+        last = grid.get('last', stamp - period)
+        if stamp - last > period:
+            skipped.append((last + period, (stamp - last) // period - 1))
+        grid['last'] = stamp
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
+        msg.position = [0.1, -0.1, 0.5, 0.2]
+        msg.velocity = [0.0, 0.0, 0.0, 0.0]
+        pub.publish(msg)
+
+    timer = node.create_timer(1.0 / rate_hz, tick)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        period = timer.timer_period_ns
+        np.save(os.path.join(out_dir, 'skipped.npy'), np.array(
+            [first + i * period for first, n in skipped for i in range(n)], dtype=np.int64))
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# -- main role ------------------------------------------------------------------------------
+
+def child_env():
+    """Return the environment for the child processes: the repository on PYTHONPATH."""
+    env = dict(os.environ)
+    env['PYTHONPATH'] = ROOT + os.pathsep + env.get('PYTHONPATH', '')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return env
+
+
+def cpu_seconds(pid):
+    """
+    Return utime + stime of a process in seconds, from ``/proc/<pid>/stat``.
+
+    Parameters
+    ----------
+    pid : int
+        Process id.
+
+    Returns
+    -------
+    float
+        User plus system CPU time consumed so far (s).
+
+    """
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    # fields[0] is field 3 (state); utime and stime are fields 14 and 15.
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def stop(proc, name):
+    """
+    Stop a child with SIGINT (as Ctrl-C), killing it if it does not exit in time.
+
+    Parameters
+    ----------
+    proc : subprocess.Popen
+        The child.
+    name : str
+        Its name, for the progress line.
+
+    """
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=STOP_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            progress(f'{name} did not exit after SIGINT; killing it')
+            proc.kill()
+            proc.wait()
+
+
+def tail(path, n=15):
+    """
+    Return the last ``n`` lines of a text file.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    n : int
+        Number of lines.
+
+    Returns
+    -------
+    str
+        The lines, joined.
+
+    """
+    try:
+        with open(path, errors='replace') as f:
+            return ''.join(f.readlines()[-n:])
+    except OSError:
+        return ''
+
+
+def measure(kind, rate_hz, duration, warmup, tmp, node_params=()):
+    """
+    Run one configuration: subscriber, then node or baseline; warm up, measure, stop.
+
+    Parameters
+    ----------
+    kind : str
+        ``'cocpg'`` (the node) or ``'baseline'`` (the plain timer node).
+    rate_hz : int
+        Publishing rate (Hz).
+    duration : float
+        Length of the measured window (s).
+    warmup : float
+        Time between the first message and the start of the window (s).
+    tmp : str
+        Temporary directory for this run.
+    node_params : sequence of str
+        Extra ``NAME:=VALUE`` parameters for cocpg_node (``--node-param``).
+
+    Returns
+    -------
+    dict
+        Raw results: ``ref`` and ``diag`` arrays (see ``run_subscriber``), ``skipped``
+        (see ``run_baseline``; None for the node), the window
+        ``t0_ns`` and ``t1_ns`` (``time.time_ns()``), and ``cpu`` and ``sub_cpu`` (per cent
+        of one core).
+
+    """
+    out = os.path.join(tmp, f'{kind}_{rate_hz}')
+    os.makedirs(out)
+    env = child_env()
+    me = os.path.abspath(__file__)
+    topic = NODE_TOPIC if kind == 'cocpg' else BASELINE_TOPIC
+    sub_log = os.path.join(out, 'subscriber.log')
+    pub_log = os.path.join(out, f'{kind}.log')
+    with open(sub_log, 'w') as f:
+        sub = subprocess.Popen([sys.executable, me, '--role', 'subscriber', '--out', out,
+                                '--topic', topic], env=env, cwd=ROOT, stdout=f,
+                               stderr=subprocess.STDOUT)
+    if kind == 'cocpg':
+        cmd = [sys.executable, '-m', 'cocpg_ros.cocpg_node', '--ros-args', '--params-file',
+               CONFIG, '-p', f'rate_hz:={rate_hz}']
+        for p in node_params:
+            cmd += ['-p', p]
+    else:
+        cmd = [sys.executable, me, '--role', 'baseline', '--rate', str(rate_hz), '--out', out]
+    with open(pub_log, 'w') as f:
+        pub = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
+    try:
+        progress(f'{kind} at {rate_hz} Hz: started (pid {pub.pid}), subscriber pid {sub.pid}; '
+                 'waiting for the first message')
+        start = time.monotonic()
+        while not os.path.exists(os.path.join(out, 'ready')):
+            if pub.poll() is not None or sub.poll() is not None:
+                raise RuntimeError(f'{kind} at {rate_hz} Hz: a process exited early\n'
+                                   f'{kind}:\n{tail(pub_log)}\nsubscriber:\n{tail(sub_log)}')
+            if time.monotonic() - start > READY_TIMEOUT_S:
+                raise RuntimeError(f'{kind} at {rate_hz} Hz: no message in '
+                                   f'{READY_TIMEOUT_S:g} s\n{tail(pub_log)}')
+            time.sleep(0.05)
+        progress(f'{kind} at {rate_hz} Hz: first message after '
+                 f'{time.monotonic() - start:.1f} s; warming up {warmup:g} s')
+        time.sleep(warmup)
+        c0, s0 = cpu_seconds(pub.pid), cpu_seconds(sub.pid)
+        m0, t0_ns = time.monotonic(), time.time_ns()
+        progress(f'{kind} at {rate_hz} Hz: measuring {duration:g} s')
+        time.sleep(duration)
+        t1_ns, m1 = time.time_ns(), time.monotonic()
+        c1, s1 = cpu_seconds(pub.pid), cpu_seconds(sub.pid)
+        if pub.poll() is not None:
+            raise RuntimeError(f'{kind} exited during the window\n{tail(pub_log)}')
+    finally:
+        stop(pub, kind)
+        time.sleep(0.5)  # let the subscriber take what is still in flight
+        stop(sub, 'subscriber')
+    wall = m1 - m0
+    try:
+        ref = np.load(os.path.join(out, 'ref.npy'))
+        diag = np.load(os.path.join(out, 'diag.npy'))
+    except OSError as e:
+        raise RuntimeError(f'the subscriber wrote no data ({e})\n{tail(sub_log)}') from None
+    skipped_path = os.path.join(out, 'skipped.npy')
+    skipped = np.load(skipped_path) if os.path.exists(skipped_path) else None
+    progress(f'{kind} at {rate_hz} Hz: {len(ref)} messages and {len(diag)} diagnostics '
+             'recorded in all')
+    return {'ref': ref, 'diag': diag, 'skipped': skipped, 't0_ns': t0_ns, 't1_ns': t1_ns,
+            'cpu': 100.0 * (c1 - c0) / wall, 'sub_cpu': 100.0 * (s1 - s0) / wall}
+
+
+def analyse(raw, rate_hz):
+    """
+    Compute the reported metrics from one configuration's raw results.
+
+    Parameters
+    ----------
+    raw : dict
+        What ``measure`` returned.
+    rate_hz : int
+        Nominal rate (Hz).
+
+    Returns
+    -------
+    dict
+        Metrics keyed by name (rates in Hz, delays and lateness in us, CPU in per cent);
+        node-side lateness values are NaN when no diagnostics were received (baseline).
+
+    """
+    ref, diag = raw['ref'], raw['diag']
+    t0_ns, t1_ns = raw['t0_ns'], raw['t1_ns']
+    window_s = (t1_ns - t0_ns) / 1e9
+    sel = (ref[:, 1] >= t0_ns) & (ref[:, 1] < t1_ns)
+    stamps, recv = ref[sel, 0], ref[sel, 1]
+    if len(stamps) < 2:
+        raise RuntimeError('fewer than 2 messages received in the window')
+    unique = np.unique(stamps)
+    span_ns = int(unique[-1] - unique[0])
+    period_ns = 1_000_000_000 // rate_hz
+    expected = int(round(span_ns / period_ns)) + 1
+    off_grid = int(np.count_nonzero((unique - unique[0]) % period_ns))
+    delay_us = (recv - stamps) / 1e3
+    gaps_ms = np.diff(np.sort(recv)) / 1e6
+    bins = (recv - t0_ns) // 1_000_000_000
+    bin_p50 = [float(np.median(delay_us[bins == b])) for b in np.unique(bins)]
+    m = {
+        'window_s': window_s,
+        'received': int(len(stamps)),
+        'recv_rate': len(stamps) / window_s,
+        'unique': int(len(unique)),
+        'duplicates': int(len(stamps) - len(unique)),
+        'stamp_rate': (len(unique) - 1) / (span_ns / 1e9),
+        'expected': expected,
+        'lost': expected - len(unique),
+        'not_published': None,
+        'off_grid': off_grid,
+        'delay_p50': float(np.percentile(delay_us, 50)),
+        'delay_p99': float(np.percentile(delay_us, 99)),
+        'delay_max': float(np.max(delay_us)),
+        'delay_over_1ms': int(np.count_nonzero(delay_us > 1000.0)),
+        'bin_p50_min': min(bin_p50),
+        'bin_p50_max': max(bin_p50),
+        'max_gap_ms': float(np.max(gaps_ms)) if len(gaps_ms) else float('nan'),
+        'cpu': raw['cpu'],
+        'sub_cpu': raw['sub_cpu'],
+    }
+    if raw['skipped'] is not None:
+        sk = raw['skipped']
+        m['not_published'] = int(np.count_nonzero((sk > unique[0]) & (sk < unique[-1])))
+    d = diag[(diag[:, 0] >= t0_ns / 1e9) & (diag[:, 0] < t1_ns / 1e9)] if len(diag) else diag
+    m['diag_n'] = int(len(d))
+    nan = float('nan')
+    if len(d):
+        col = {k: d[:, 1 + i] for i, k in enumerate(DIAG_KEYS)}
+        m['late_p50'] = float(np.median(col['tick_lateness_p50_us']))
+        m['late_p99'] = float(np.median(col['tick_lateness_p99_us']))
+        m['late_p99_worst'] = float(np.max(col['tick_lateness_p99_us']))
+        m['late_p99_over'] = int(np.count_nonzero(col['tick_lateness_p99_us'] > TARGET_P99_US))
+        m['late_max'] = float(np.max(col['tick_lateness_max_us']))
+        m['diag_rate_med'] = float(np.median(col['achieved_rate_hz']))
+        m['diag_rate_min'] = float(np.min(col['achieved_rate_hz']))
+        m['reanchors'] = int(col['clock_reanchors'][-1])
+        m['loop_errors'] = int(col['loop_errors'][-1])
+    else:
+        for k in ('late_p50', 'late_p99', 'late_p99_worst', 'late_max', 'diag_rate_med',
+                  'diag_rate_min'):
+            m[k] = nan
+        m['late_p99_over'] = m['reanchors'] = m['loop_errors'] = None
+    return m
+
+
+def fmt(value, spec):
+    """
+    Format a number for a table cell; NaN and None become a dash.
+
+    Parameters
+    ----------
+    value : float, int or None
+        The number.
+    spec : str
+        Format specification, e.g. ``'.1f'``.
+
+    Returns
+    -------
+    str
+        The cell text.
+
+    """
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return '-'
+    return format(value, spec)
+
+
+ROWS = [
+    ('Received per second (Hz)', 'recv_rate', '.2f'),
+    ('Stamp rate, (unique - 1) / span (Hz)', 'stamp_rate', '.3f'),
+    ('Messages received in window', 'received', 'd'),
+    ('Unique stamps / expected on the grid', None, None),
+    ('Lost (expected - unique)', 'lost', 'd'),
+    ('of which skipped by the timer, never published', 'not_published', 'd'),
+    ('Duplicate stamps', 'duplicates', 'd'),
+    ('Stamps off the grid', 'off_grid', 'd'),
+    ('Receive delay p50 (us)', 'delay_p50', '.0f'),
+    ('Receive delay p99 (us)', 'delay_p99', '.0f'),
+    ('Receive delay max (us)', 'delay_max', '.0f'),
+    ('Receive delays > 1 ms', 'delay_over_1ms', 'd'),
+    ('Median delay of each 1 s of the window, min / max (us)', None, None),
+    ('Longest gap between receptions (ms)', 'max_gap_ms', '.2f'),
+    ('Diagnostics messages in window', 'diag_n', 'd'),
+    ('Node lateness p50, median over messages (us)', 'late_p50', '.0f'),
+    ('Node lateness p99, median over messages (us)', 'late_p99', '.0f'),
+    ('Node lateness p99, worst message (us)', 'late_p99_worst', '.0f'),
+    (f'Messages with p99 > {TARGET_P99_US:g} us', 'late_p99_over', 'd'),
+    ('Node lateness max, max over messages (us)', 'late_max', '.0f'),
+    ('Node achieved_rate_hz, median / min', None, None),
+    ('Clock re-anchors / loop errors (node)', None, None),
+    ('CPU of the publishing process (% of one core)', 'cpu', '.1f'),
+    ('CPU of the subscriber (% of one core)', 'sub_cpu', '.1f'),
+]
+
+
+def cell(m, label, key, spec):
+    """
+    Return the table cell of one metric row for one configuration.
+
+    Parameters
+    ----------
+    m : dict
+        Metrics from ``analyse``.
+    label : str
+        Row label (selects the composite rows).
+    key : str or None
+        Metric name, None for a composite row.
+    spec : str or None
+        Format specification.
+
+    Returns
+    -------
+    str
+        The cell text.
+
+    """
+    if key is not None:
+        return fmt(m[key], spec)
+    if label.startswith('Median delay'):
+        return f'{m["bin_p50_min"]:.0f} / {m["bin_p50_max"]:.0f}'
+    if label.startswith('Unique'):
+        return f'{m["unique"]} / {m["expected"]}'
+    if label.startswith('Node achieved'):
+        if np.isnan(m['diag_rate_med']):
+            return '-'
+        return f'{m["diag_rate_med"]:.2f} / {m["diag_rate_min"]:.2f}'
+    if m['reanchors'] is None:
+        return '-'
+    return f'{m["reanchors"]} / {m["loop_errors"]}'
+
+
+def main(argv=None):
+    """
+    Parse the command line and run the role it names (by default the whole benchmark).
+
+    Parameters
+    ----------
+    argv : list of str or None
+        Arguments; None for ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status.
+
+    """
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--duration', type=float, default=60.0,
+                        help='measured window per configuration (s), default 60')
+    parser.add_argument('--warmup', type=float, default=3.0,
+                        help='warm-up after the first message (s), default 3')
+    parser.add_argument('--rates', type=int, nargs='+', default=[1000, 2000],
+                        help='rates to measure (Hz), default 1000 2000')
+    parser.add_argument('--keep', metavar='DIR',
+                        help='keep the raw recordings (.npy, logs) in DIR instead of a '
+                        'temporary directory')
+    parser.add_argument('--node-param', action='append', default=[], metavar='NAME:=VALUE',
+                        help='extra parameter for cocpg_node, e.g. realtime_priority:=80; '
+                        'repeatable')
+    parser.add_argument('--role', choices=('main', 'subscriber', 'baseline'), default='main',
+                        help=argparse.SUPPRESS)
+    parser.add_argument('--out', help=argparse.SUPPRESS)
+    parser.add_argument('--topic', help=argparse.SUPPRESS)
+    parser.add_argument('--rate', type=int, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.role == 'subscriber':
+        return run_subscriber(args.out, args.topic)
+    if args.role == 'baseline':
+        return run_baseline(args.rate, args.out)
+
+    started, started_at = time.monotonic(), time.strftime('%a %b %d %H:%M %Z %Y')
+    results = {}
+    with tempfile.TemporaryDirectory(prefix='bench_node_') as tmp:
+        if args.keep:
+            tmp = args.keep
+            os.makedirs(tmp, exist_ok=True)
+        for rate in args.rates:
+            for kind in ('cocpg', 'baseline'):
+                results[kind, rate] = analyse(
+                    measure(kind, rate, args.duration, args.warmup, tmp,
+                            args.node_param if kind == 'cocpg' else ()), rate)
+                m = results[kind, rate]
+                progress(f'{kind} at {rate} Hz: {m["recv_rate"]:.2f} Hz received, '
+                         f'{m["lost"]} lost, delay p99 {m["delay_p99"]:.0f} us, '
+                         f'CPU {m["cpu"]:.1f} %')
+
+    print('## Node: rate, lateness and CPU')
+    print()
+    print(f'Run started {started_at}; nproc = {os.cpu_count()}, '
+          f'Python {platform.python_version()}, {platform.machine()}, '
+          f'RMW {get_rmw_implementation_identifier()}, ROS_DOMAIN_ID = '
+          f'{os.environ.get("ROS_DOMAIN_ID", "0 (unset)")}; window {args.duration:g} s per '
+          f'configuration after a {args.warmup:g} s warm-up.')
+    print()
+    cols = [(kind, rate) for rate in args.rates for kind in ('cocpg', 'baseline')]
+    names = {'cocpg': 'cocpg_node', 'baseline': 'baseline timer'}
+    print('| Metric | ' + ' | '.join(f'{names[k]} {r / 1000:g} kHz' for k, r in cols) + ' |')
+    print('|---|' + '---:|' * len(cols))
+    for label, key, spec in ROWS:
+        print(f'| {label} | ' + ' | '.join(cell(results[c], label, key, spec) for c in cols)
+              + ' |')
+    print()
+    print('| Ratio cocpg_node / baseline | ' + ' | '.join(f'{r / 1000:g} kHz' for r in args.rates)
+          + ' |')
+    print('|---|' + '---:|' * len(args.rates))
+    for label, key, spec in (('Received rate', 'recv_rate', '.4f'), ('CPU', 'cpu', '.2f'),
+                             ('Receive delay p99', 'delay_p99', '.2f')):
+        print(f'| {label} | ' + ' | '.join(
+            fmt(results['cocpg', r][key] / results['baseline', r][key], spec)
+            for r in args.rates) + ' |')
+    print()
+
+    ok = True
+    if 1000 in args.rates:
+        m = results['cocpg', 1000]
+        rate = min(m['recv_rate'], m['stamp_rate'])
+        checks = [
+            (f'mean rate >= {TARGET_RATE_HZ:g} Hz (lower of received and stamp rate)',
+             f'{rate:.2f} Hz', rate >= TARGET_RATE_HZ),
+            (f'p99 tick lateness <= {TARGET_P99_US:g} us (node diagnostics, median over '
+             'messages)', f'{m["late_p99"]:.0f} us', m['late_p99'] <= TARGET_P99_US),
+            (f'CPU <= {TARGET_CPU_PCT:g} % of one core', f'{m["cpu"]:.1f} %',
+             m['cpu'] <= TARGET_CPU_PCT),
+        ]
+        print('Targets for cocpg_node at 1 kHz:')
+        print()
+        for what, value, passed in checks:
+            print(f'- {what}: {value} -> {"PASS" if passed else "FAIL"}')
+            ok = ok and passed
+    else:
+        print('No 1 kHz run: targets not checked.')
+    progress(f'done in {time.monotonic() - started:.0f} s')
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,48 @@
+"""The package builds with colcon in a workspace and installs what ros2 run needs."""
+
+import os
+import shutil
+import subprocess
+import sys
+
+from conftest import ROOT
+import pytest
+
+COLCON = os.path.join(os.path.dirname(sys.executable), 'colcon')
+# What the package is made of; the rest of the checkout (.venv, out/, caches) stays out.
+SOURCES = ('cocpg_core', 'cocpg_ros', 'config', 'launch', 'bags', 'resource', 'package.xml',
+           'setup.py', 'setup.cfg')
+
+
+@pytest.mark.skipif(not os.path.exists(COLCON), reason='colcon is not installed')
+def test_colcon_build_installs_executables_and_data(tmp_path):
+    src = tmp_path / 'src' / 'cocpg_ros'
+    src.mkdir(parents=True)
+    for name in SOURCES:
+        path = os.path.join(ROOT, name)
+        if os.path.isdir(path):
+            shutil.copytree(path, src / name,
+                            ignore=shutil.ignore_patterns('__pycache__', '*.pyc'))
+        elif os.path.exists(path):
+            shutil.copy(path, src / name)
+    r = subprocess.run([COLCON, 'build', '--packages-select', 'cocpg_ros'], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    prefix = tmp_path / 'install' / 'cocpg_ros'
+    for exe in ('cocpg', 'cocpg_node'):  # where `ros2 run cocpg_ros <exe>` looks
+        assert os.access(prefix / 'lib' / 'cocpg_ros' / exe, os.X_OK), exe
+    share = prefix / 'share' / 'cocpg_ros'
+    for f in ('package.xml', 'config/cocpg.yaml', 'launch/cocpg.launch.py'):
+        assert (share / f).is_file(), f
+    assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
+            / 'cocpg_ros').is_file()
+    # The installed command line runs from the install space.
+    env = dict(os.environ)
+    site = next((prefix / 'lib').glob('python3*/site-packages'))
+    env['PYTHONPATH'] = str(site)
+    out = tmp_path / 'g.csv'
+    r = subprocess.run([str(prefix / 'lib' / 'cocpg_ros' / 'cocpg'), 'simulate', '--duration',
+                        '1', '-o', str(out)], env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert out.read_text().startswith('time,right_hip,left_hip,right_knee,left_knee')
