@@ -298,10 +298,11 @@ class Reference:
             return self.standing_pose
         x1, x2, x3, x4 = gen.state
         m = self._map
-        h_r, h_l = x1 / m['d11'], x3 / m['d11']
-        k_r = KNEE_GAIN * (x2 / m['d22'] - KNEE_HIP_MIX * h_r) + m['theta']
-        k_l = KNEE_GAIN * (x4 / m['d22'] - KNEE_HIP_MIX * h_l) + m['theta']
-        return (h_r + m['p1'], h_l + m['p1'], k_r * k_r + m['p3'], k_l * k_l + m['p3'])
+        d11, d22, theta, p1, p3 = m['d11'], m['d22'], m['theta'], m['p1'], m['p3']
+        h_r, h_l = x1 / d11, x3 / d11
+        k_r = KNEE_GAIN * (x2 / d22 - KNEE_HIP_MIX * h_r) + theta
+        k_l = KNEE_GAIN * (x4 / d22 - KNEE_HIP_MIX * h_l) + theta
+        return (h_r + p1, h_l + p1, k_r * k_r + p3, k_l * k_l + p3)
 
     def tick(self) -> Tuple[List[float], List[float]]:
         """
@@ -351,38 +352,51 @@ class Reference:
         crosses it.  Only when the window is
         already empty (limits narrowed live) do position and speed win over acceleration.
         """
-        if not all(math.isfinite(v) for v in target):
+        # A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too).
+        if not math.isfinite(target[0] + target[1] + target[2] + target[3]):
             return self._hold('the model produced a value that is not finite')
         lim, dt = self.limits, self.dt
         pos, vel = self.position, self.velocity
         new_pos, new_vel = [0.0] * 4, [0.0] * 4
+        active = self.limit_active
         event = False
         for j in range(4):
-            lo, hi = lim.lower[j], lim.upper[j]
-            goal = min(max(target[j], lo), hi)
-            acted = goal != target[j]
-            v_want = (goal - pos[j]) / dt
+            lo, hi, pj, vj = lim.lower[j], lim.upper[j], pos[j], vel[j]
+            goal = target[j]
+            acted = False
+            if goal > hi:
+                goal, acted = hi, True
+            elif goal < lo:
+                goal, acted = lo, True
+            v_want = (goal - pj) / dt
             a = lim.max_acceleration[j]
             adt = a * dt
-            up = braking_speed(max(hi - pos[j], 0.0), a, dt)
-            down = braking_speed(max(pos[j] - lo, 0.0), a, dt)
             vmax = lim.max_velocity[j]
-            v_hi = min(vel[j] + adt, vmax, up)
-            v_lo = max(vel[j] - adt, -vmax, -down)
+            # Farther from a limit than braking from vmax needs, its braking speed is above
+            # vmax and cannot bind: skip the square root (the usual case).
+            far = vmax * vmax / (2.0 * a) + 2.0 * vmax * dt
+            d_up, d_down = hi - pj, pj - lo
+            up = vmax if d_up > far else braking_speed(d_up if d_up > 0.0 else 0.0, a, dt)
+            down = vmax if d_down > far else braking_speed(d_down if d_down > 0.0 else 0.0,
+                                                            a, dt)
+            speed_hi = vmax if vmax < up else up        # position and speed bounds
+            speed_lo = -(vmax if vmax < down else down)
+            v_hi = vj + adt if vj + adt < speed_hi else speed_hi
+            v_lo = vj - adt if vj - adt > speed_lo else speed_lo
             if v_lo > v_hi:
                 # No speed meets every bound (rounding at a limit, or limits narrowed live):
                 # keep the position and speed bounds, as close to the window as they allow.
-                v = min(max(vel[j], max(-vmax, -down)), min(vmax, up))
+                v = speed_lo if vj < speed_lo else (speed_hi if vj > speed_hi else vj)
             else:
-                v = min(max(v_want, v_lo), v_hi)
+                v = v_lo if v_want < v_lo else (v_hi if v_want > v_hi else v_want)
             if v != v_want:
                 acted = True
-            p = pos[j] + v * dt
-            if lo <= pos[j] <= hi and not lo <= p <= hi:  # rounding only
-                p = min(max(p, lo), hi)
-                v = (p - pos[j]) / dt
+            p = pj + v * dt
+            if lo <= pj <= hi and not lo <= p <= hi:  # rounding only
+                p = lo if p < lo else hi
+                v = (p - pj) / dt
             new_pos[j], new_vel[j] = p, v
-            self.limit_active[j] = acted
+            active[j] = acted
             event = event or acted
         self.limit_events += event
         self.position, self.velocity = new_pos, new_vel
