@@ -376,9 +376,8 @@ class Reference:
             # vmax and cannot bind: skip the square root (the usual case).
             far = vmax * vmax / (2.0 * a) + 2.0 * vmax * dt
             d_up, d_down = hi - pj, pj - lo
-            up = vmax if d_up > far else braking_speed(d_up if d_up > 0.0 else 0.0, a, dt)
-            down = vmax if d_down > far else braking_speed(d_down if d_down > 0.0 else 0.0,
-                                                            a, dt)
+            up = vmax if d_up > far else braking_speed(max(d_up, 0.0), a, dt)
+            down = vmax if d_down > far else braking_speed(max(d_down, 0.0), a, dt)
             speed_hi = vmax if vmax < up else up        # position and speed bounds
             speed_lo = -(vmax if vmax < down else down)
             v_hi = vj + adt if vj + adt < speed_hi else speed_hi
