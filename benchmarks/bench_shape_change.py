@@ -24,7 +24,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(HERE), 'tests'))
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 import numpy as np  # noqa: E402
-from ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node  # noqa: E402
+from ros_helpers import CONFIG, joint_state, running_node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 
@@ -46,9 +46,7 @@ def one_change(value):
         change), ``before_p99_us`` (the last diagnostics before it).
 
     """
-    proc = start_node('--params-file', CONFIG)
-    probe = Probe('bench_shape')
-    try:
+    with running_node('--params-file', CONFIG, probe_name='bench_shape') as (_, probe):
         ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=5000)
         diag = probe.record(DiagnosticArray, '/diagnostics',
                             lambda m: {kv.key: kv.value for kv in m.status[0].values}, 50)
@@ -73,9 +71,6 @@ def one_change(value):
             'during_p99_us': max(float(d['tick_lateness_p99_us']) for d in during),
             'during_max_us': max(float(d['tick_lateness_max_us']) for d in during),
         }
-    finally:
-        probe.close()
-        stop_node(proc)
 
 
 def main(argv=None):

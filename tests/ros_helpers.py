@@ -1,5 +1,6 @@
 """Helpers for the ROS tests: start the node as its own process, and a probe that listens."""
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -41,6 +42,23 @@ def stop_node(proc, timeout=10.0):
             proc.kill()
             proc.wait()
     return proc.stdout.read(), proc.stderr.read()
+
+
+@contextlib.contextmanager
+def running_node(*ros_args, probe_name='probe'):
+    """
+    Run a node process and a probe for the body of a ``with``; yield ``(proc, probe)``.
+
+    On exit the probe closes and the node is stopped with SIGINT; its stderr is kept as
+    ``proc.stderr_text`` so that the caller can check ``proc.returncode`` and the output.
+    """
+    proc = start_node(*ros_args)
+    probe = Probe(probe_name)
+    try:
+        yield proc, probe
+    finally:
+        probe.close()
+        _, proc.stderr_text = stop_node(proc)
 
 
 class Probe:

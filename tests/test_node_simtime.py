@@ -4,7 +4,7 @@ import threading
 import time
 
 import numpy as np
-from ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
+from ros_helpers import CONFIG, joint_state, running_node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -35,32 +35,33 @@ class SimClock:
 
 
 def test_samples_follow_sim_time_and_a_clock_reset():
-    proc = start_node('--params-file', CONFIG, '-p', 'use_sim_time:=true')
-    probe = Probe('probe_sim')
-    clock = SimClock(probe, start=100.0, speed=0.5)
+    with running_node('--params-file', CONFIG, '-p', 'use_sim_time:=true') as (proc, probe):
+        clock = SimClock(probe, start=100.0, speed=0.5)
+        try:
+            _check_sim_time(probe, clock)
+        finally:
+            clock.stop()
+    assert proc.returncode == 0, proc.stderr_text
+
+
+def _check_sim_time(probe, clock):
     ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=2000)
-    try:
-        probe.wait_for(lambda: len(probe.snapshot(ref)) > 200, 20.0, 'references in sim time')
-        t_wall, sim0 = time.monotonic(), clock.now
-        time.sleep(4.0)
-        sim1 = clock.now
-        window = [m for t, m in probe.snapshot(ref) if t >= t_wall]
-        stamps = np.array([m[0] for m in window], dtype=np.int64) * 1e-9
-        # One sample per millisecond of *sim* time (half the wall rate), stamped in sim time.
-        assert abs(len(window) - (sim1 - sim0) * 1000.0) < 0.03 * (sim1 - sim0) * 1000.0
-        assert abs(stamps[-1] - sim1) < 0.05 and abs(stamps[0] - sim0) < 0.05
-        assert np.allclose(np.diff(stamps), 1e-3, atol=1e-6)
-        # A sim-time reset backwards: the node re-anchors and goes on without a jump.
-        n_before = len(probe.snapshot(ref))
-        clock.now = 10.0
-        time.sleep(2.0)
-        after = probe.snapshot(ref)[n_before - 5:]
-        pos = np.array([m[2] for _, m in after])
-        stamps = np.array([m[0] for _, m in after], dtype=np.int64) * 1e-9
-        assert stamps[-1] < 20.0  # now stamped in the new sim time
-        assert np.abs(np.diff(pos, axis=0)).max() < 0.02  # rad per sample: no jump
-    finally:
-        clock.stop()
-        probe.close()
-        out, err = stop_node(proc)
-    assert proc.returncode == 0, err
+    probe.wait_for(lambda: len(probe.snapshot(ref)) > 200, 20.0, 'references in sim time')
+    t_wall, sim0 = time.monotonic(), clock.now
+    time.sleep(4.0)
+    sim1 = clock.now
+    window = [m for t, m in probe.snapshot(ref) if t >= t_wall]
+    stamps = np.array([m[0] for m in window], dtype=np.int64) * 1e-9
+    # One sample per millisecond of *sim* time (half the wall rate), stamped in sim time.
+    assert abs(len(window) - (sim1 - sim0) * 1000.0) < 0.03 * (sim1 - sim0) * 1000.0
+    assert abs(stamps[-1] - sim1) < 0.05 and abs(stamps[0] - sim0) < 0.05
+    assert np.allclose(np.diff(stamps), 1e-3, atol=1e-6)
+    # A sim-time reset backwards: the node re-anchors and goes on without a jump.
+    n_before = len(probe.snapshot(ref))
+    clock.now = 10.0
+    time.sleep(2.0)
+    after = probe.snapshot(ref)[n_before - 5:]
+    pos = np.array([m[2] for _, m in after])
+    stamps = np.array([m[0] for _, m in after], dtype=np.int64) * 1e-9
+    assert stamps[-1] < 20.0  # now stamped in the new sim time
+    assert np.abs(np.diff(pos, axis=0)).max() < 0.02  # rad per sample: no jump

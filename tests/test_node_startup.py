@@ -6,7 +6,9 @@ import time
 
 from conftest import ROOT
 import pytest
-from ros_helpers import CONFIG, Probe, start_node, stop_node
+from ros_helpers import CONFIG, joint_state, running_node, start_node, stop_node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 
 def _run_to_exit(*ros_args, timeout=20.0):
@@ -40,15 +42,9 @@ def test_params_file_with_whole_numbers_loads(tmp_path):
     path = tmp_path / 'ints.yaml'
     path.write_text('cocpg:\n  ros__parameters:\n    omega: 1\n    p1: 5\n'
                     '    max_velocity: [8, 8, 14, 14]\n')
-    proc = start_node('--params-file', str(path))
-    probe = Probe('probe_ints')
-    try:
-        client = probe.params()
-        assert probe.get_params(client, 'omega', 'p1') == [1.0, 5.0]
-    finally:
-        probe.close()
-        out, err = stop_node(proc)
-    assert proc.returncode == 0, err
+    with running_node('--params-file', str(path)) as (proc, probe):
+        assert probe.get_params(probe.params(), 'omega', 'p1') == [1.0, 5.0]
+    assert proc.returncode == 0, proc.stderr_text
 
 
 def test_launch_file_is_importable():
@@ -62,33 +58,20 @@ def test_launch_file_is_importable():
 
 
 def test_shipped_params_file_loads_and_names_are_known():
-    proc = start_node('--params-file', CONFIG)
-    probe = Probe('probe_config')
-    try:
-        client = probe.params()
-        assert probe.get_params(client, 'omega', 'rate_hz') == [0.9, 1000]
-    finally:
-        probe.close()
-        out, err = stop_node(proc)
-    assert proc.returncode == 0, err
+    with running_node('--params-file', CONFIG) as (proc, probe):
+        assert probe.get_params(probe.params(), 'omega', 'rate_hz') == [0.9, 1000]
+    assert proc.returncode == 0, proc.stderr_text
 
 
 def test_forward_command_output_carries_the_positions():
-    from std_msgs.msg import Float64MultiArray
-    from sensor_msgs.msg import JointState
-    from ros_helpers import joint_state
-    proc = start_node('--params-file', CONFIG, '-p', 'publish_forward_command:=true')
-    probe = Probe('probe_cmd')
-    cmds = probe.record(Float64MultiArray, '/cocpg/commands', lambda m: list(m.data))
-    refs = probe.record(JointState, '/cocpg/reference', joint_state)
-    try:
+    with running_node('--params-file', CONFIG, '-p', 'publish_forward_command:=true') as (
+            proc, probe):
+        cmds = probe.record(Float64MultiArray, '/cocpg/commands', lambda m: list(m.data))
+        refs = probe.record(JointState, '/cocpg/reference', joint_state)
         probe.wait_for(lambda: len(probe.snapshot(cmds)) > 200 and len(probe.snapshot(refs))
                        > 200, 20.0, 'commands and references')
         positions = {tuple(m[2]) for _, m in probe.snapshot(refs)}
         recent = [tuple(c) for _, c in probe.snapshot(cmds)[-100:]]
         assert all(len(c) == 4 for c in recent)
         assert sum(c in positions for c in recent) >= 90  # the same samples, in the same order
-    finally:
-        probe.close()
-        out, err = stop_node(proc)
-    assert proc.returncode == 0, err
+    assert proc.returncode == 0, proc.stderr_text
