@@ -109,6 +109,22 @@ def _parser() -> argparse.ArgumentParser:
                      'repeatable')
     sim.add_argument('-o', '--output', required=True, metavar='OUT.csv', help='CSV to write')
     sim.add_argument('--plot', metavar='OUT.png', help='also write a plot of the gait')
+    bag = sub.add_parser(
+        'bag-from-csv', help='turn a gait recording (GaitPrint CSV, OpenSim .mot) into a '
+        'rosbag2 MCAP bag', description='Convert a recording of hip and knee angles into a '
+        'rosbag2 bag (version 9, MCAP): sensor_msgs/JointState on /daq/joint_states in rad, '
+        'flexion positive, and heel contacts (std_msgs/UInt8MultiArray [right, left]) on '
+        '/daq/heel_contact.')
+    bag.add_argument('input', metavar='INPUT', help='GaitPrint-layout .csv or OpenSim .mot')
+    bag.add_argument('-o', '--output', required=True, metavar='OUT',
+                     help='bag folder to create (must not exist)')
+    bag.add_argument('--format', choices=('gaitprint', 'opensim'),
+                     help='input layout (default: from the extension)')
+    bag.add_argument('--grf', metavar='GRF.mot', help='OpenSim ground reaction forces, for '
+                     'heel contacts (vertical force > 20 N)')
+    bag.add_argument('--joint-names', metavar='RH,LH,RK,LK',
+                     help='joint names in the JointState (default: right_hip, left_hip, '
+                     'right_knee, left_knee)')
     return top
 
 
@@ -164,6 +180,24 @@ def _simulate(args) -> int:
     return 0
 
 
+def _bag_from_csv(args) -> int:
+    from cocpg_ros import gait_io
+    names = gait_io.JOINTS
+    if args.joint_names:
+        names = tuple(args.joint_names.split(','))
+    try:
+        rec = gait_io.read_recording(args.input, args.format, args.grf)
+        gait_io.write_bag(rec, args.output, names,
+                          progress=lambda m: print(m, file=sys.stderr, flush=True))
+    except gait_io.GaitDataError as e:
+        raise UsageError(str(e)) from None
+    rate = (len(rec.t) - 1) / rec.t[-1]
+    contacts = 'with heel contacts' if rec.contacts is not None else 'no heel contacts'
+    print(f'wrote {args.output}: {len(rec.t)} samples over {rec.t[-1]:.3f} s ({rate:.1f} Hz), '
+          f'{contacts}, from {rec.source}')
+    return 0
+
+
 def summary(sim) -> str:
     """Return a few lines describing a simulation: ranges, frequency, time ratio, lag."""
     from cocpg_core import analysis
@@ -195,7 +229,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if args.command is None:
             parser.print_help()
             return 2
-        return {'simulate': _simulate}[args.command](args)
+        return {'simulate': _simulate, 'bag-from-csv': _bag_from_csv}[args.command](args)
     except UsageError as e:
         print(f'error: {e}', file=sys.stderr)
         return 2
