@@ -16,7 +16,6 @@ for ``t0 + k / rate_hz`` and carries that stamp, and a late wake-up publishes ev
 that fell due, so model time never drifts from the clock.
 """
 
-from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 import math
 import multiprocessing
@@ -24,12 +23,13 @@ import os
 import sys
 import threading
 import time
-from typing import List, Optional
+from typing import List
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS, Limits,
                                   Reference)
+from cocpg_ros.fixed_rate import FixedRateLoop
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -43,13 +43,6 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 NODE_NAME = 'cocpg'
-# Sleep until this long before a deadline, then spin: time.sleep overshoots by 50-100 us.
-# The spin costs about SPIN_BEFORE_S * rate_hz of a core (10 % at 1 kHz for 100 us).
-SPIN_BEFORE_S = 60e-6
-# A wake-up that finds more than this many samples due re-anchors instead of catching up
-# (a stalled process or a clock jump): catching up seconds of gait at once is not useful.
-MAX_CATCH_UP_S = 0.25
-LATENESS_WINDOW = 2000  # samples kept for the lateness percentiles
 # Largest perturbation component (model coordinates): the paper's pulse of 45 fits; larger
 # ones only take the model further from the cycle, where the output limits then act.
 MAX_PULSE = 50.0
@@ -138,16 +131,12 @@ class CocpgNode(Node):
         self._msg.name = self.joint_names
         self._phase_msg = Float64()
         self._cmd_msg = Float64MultiArray()
-        # Loop statistics (written by the loop thread, read by the diagnostics timer).
-        self._lateness = deque(maxlen=LATENESS_WINDOW)
-        self.samples_published = 0
-        self.reanchors = 0
-        self.loop_errors = 0
+        # The sample loop (its statistics are read by the diagnostics timer).
+        self._sampler = FixedRateLoop(self, self.rate_hz, self._publish_sample, 'cocpg_loop',
+                                      int(self.get_parameter('realtime_priority').value))
         self._window = (time.monotonic(), 0, 0)  # wall time, samples, limit events
         self._fault_logged = False
-        self._running = False
         self._pool = None
-        self._thread: Optional[threading.Thread] = None
         self.create_timer(1.0, self._publish_diagnostics)
 
     # -- parameters ------------------------------------------------------------------------
@@ -250,7 +239,8 @@ class CocpgNode(Node):
         """
         if is_cached(shape):
             return
-        if not getattr(self, '_running', False):
+        sampler = getattr(self, '_sampler', None)
+        if sampler is None or not sampler.running:
             locked_cycle(shape)
             return
         if self._pool is None:
@@ -338,75 +328,15 @@ class CocpgNode(Node):
     # -- the loop --------------------------------------------------------------------------
 
     def start(self) -> None:
-        """Start the sample thread."""
-        self._running = True
-        self._thread = threading.Thread(target=self._loop, name='cocpg_loop', daemon=True)
-        self._thread.start()
+        """Start the sample thread (and warm up the calibration worker)."""
+        self._sampler.start()
         self._start_pool()
 
     def stop(self) -> None:
-        """Stop the sample thread and wait for it."""
-        self._running = False
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
+        """Stop the sample thread and the calibration worker."""
+        self._sampler.stop()
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
-
-    def _set_realtime(self) -> None:
-        prio = int(self.get_parameter('realtime_priority').value)
-        if prio <= 0:
-            return
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # this thread only
-            self.get_logger().info(f'sample thread runs with SCHED_FIFO priority {prio}')
-        except (OSError, AttributeError) as e:
-            self.get_logger().warning(f'realtime_priority {prio} refused ({e}); running with '
-                                      'normal scheduling')
-
-    def _loop(self):
-        self._set_realtime()
-        period_ns = 1_000_000_000 // self.rate_hz
-        period_s = 1.0 / self.rate_hz
-        max_due = max(int(MAX_CATCH_UP_S * self.rate_hz), 1)
-        clock = self.get_clock()
-        t0 = clock.now().nanoseconds
-        k = 0  # next sample index; sample k stands for t0 + k * period
-        while self._running and rclpy.ok(context=self.context):
-            # Wake when the next sample's time comes.  On the system clock the deadline is
-            # taken from the stamp grid itself, so after a stall the wake-ups fall back onto
-            # it; on sim time (which need not run at wall speed) poll once a period.
-            sim = clock.ros_time_is_active
-            stamp = t0 + k * period_ns
-            mono = time.monotonic()
-            if sim:
-                deadline = mono + period_s
-            else:
-                deadline = mono + (stamp - clock.now().nanoseconds) * 1e-9
-            remaining = deadline - mono
-            if remaining > SPIN_BEFORE_S:
-                time.sleep(remaining - SPIN_BEFORE_S)
-            while time.monotonic() < deadline:
-                pass
-            now = clock.now().nanoseconds
-            due = (now - t0) // period_ns + 1 - k  # samples whose time has come
-            if due > 0 and not sim:
-                # Lateness against the stamp of the first due sample: what a controller sees.
-                self._lateness.append((now - stamp) * 1e-9)
-            if due < -1 or due > max_due:
-                # The clock jumped (sim time reset, stall): re-anchor, keep the gait state.
-                t0 = now - k * period_ns
-                due = 1
-                self.reanchors += 1
-            for _ in range(max(due, 0)):
-                try:
-                    self._publish_sample(t0 + k * period_ns)
-                except Exception as e:  # noqa: B902 - the loop must outlive any one sample
-                    if not self.context.ok() or not self._running:
-                        return  # shutting down: the context went away under us
-                    self.loop_errors += 1
-                    if self.loop_errors <= 3:
-                        self.get_logger().error(f'publishing a sample failed: {e!r}')
-                k += 1
 
     def _publish_sample(self, stamp_ns: int):
         with self._lock:
@@ -426,20 +356,17 @@ class CocpgNode(Node):
         if self._pub_cmd is not None:
             self._cmd_msg.data = list(pos)
             self._pub_cmd.publish(self._cmd_msg)
-        self.samples_published += 1
 
     # -- diagnostics -----------------------------------------------------------------------
 
     def _publish_diagnostics(self):
         now = time.monotonic()
         t_prev, n_prev, lim_prev = self._window
-        n, lim = self.samples_published, self._ref.limit_events
+        loop = self._sampler
+        n, lim = loop.samples, self._ref.limit_events
         self._window = (now, n, lim)
         rate = (n - n_prev) / max(now - t_prev, 1e-9)
-        late = sorted(self._lateness)
-
-        def pct(q):
-            return 1e6 * late[min(int(q * len(late)), len(late) - 1)] if late else 0.0
+        p50, p99, pmax = loop.percentiles_us([0.5, 0.99, 1.0])
 
         ref = self._ref
         level, message = DiagnosticStatus.OK, 'generating'
@@ -448,31 +375,31 @@ class CocpgNode(Node):
         warnings = []
         if lim - lim_prev:
             warnings.append(f'output limits acted in {lim - lim_prev} samples')
-        if self._running and rate < 0.99 * self.rate_hz and n_prev > 0:
+        if loop.running and rate < 0.99 * self.rate_hz and n_prev > 0:
             warnings.append(f'rate {rate:.1f} Hz below {self.rate_hz} Hz')
         if warnings:
             level, message = DiagnosticStatus.WARN, '; '.join(warnings)
         if ref.fault:
             level, message = DiagnosticStatus.ERROR, f'holding last safe reference: {ref.fault}'
-        if self._running and (self._thread is None or not self._thread.is_alive()):
+        if loop.running and not loop.alive:
             level, message = DiagnosticStatus.ERROR, 'the sample loop has stopped'
-        elif self.loop_errors:
+        elif loop.errors:
             level = max(level, DiagnosticStatus.WARN)
-            message += f'; {self.loop_errors} samples failed to publish'
+            message += f'; {loop.errors} samples failed to publish'
         status = DiagnosticStatus(level=level, name=f'{self.get_name()}: reference generator',
                                   message=message, hardware_id=self.get_fully_qualified_name())
         gen = ref._gait
         values = {
             'achieved_rate_hz': f'{rate:.2f}', 'rate_hz': str(self.rate_hz),
-            'tick_lateness_p50_us': f'{pct(0.5):.0f}', 'tick_lateness_p99_us': f'{pct(0.99):.0f}',
-            'tick_lateness_max_us': f'{pct(1.0):.0f}',
+            'tick_lateness_p50_us': f'{p50:.0f}', 'tick_lateness_p99_us': f'{p99:.0f}',
+            'tick_lateness_max_us': f'{pmax:.0f}',
             'limit_events': str(lim), 'limit_events_last_period': str(lim - lim_prev),
             'limits_active': ','.join(j for j, a in zip(JOINTS, ref.limit_active) if a) or '-',
             'integrator_guard_events': str(gen.guard_events), 'integrator_faults': str(
-                gen.faults), 'clock_reanchors': str(self.reanchors),
+                gen.faults), 'clock_reanchors': str(loop.reanchors),
             'enabled': str(ref.enabled), 'in_transition': str(ref.in_transition),
             'omega_hz': f'{ref._omega:.4f}', 'phase': f'{ref.phase:.3f}',
-            'samples_published': str(n), 'loop_errors': str(self.loop_errors),
+            'samples_published': str(n), 'loop_errors': str(loop.errors),
         }
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
