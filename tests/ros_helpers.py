@@ -45,14 +45,14 @@ def stop_node(proc, timeout=10.0):
 
 
 @contextlib.contextmanager
-def running_node(*ros_args, probe_name='probe'):
+def running_node(*ros_args, probe_name='probe', module='cocpg_ros.cocpg_node'):
     """
     Run a node process and a probe for the body of a ``with``; yield ``(proc, probe)``.
 
     On exit the probe closes and the node is stopped with SIGINT; its stderr is kept as
     ``proc.stderr_text`` so that the caller can check ``proc.returncode`` and the output.
     """
-    proc = start_node(*ros_args)
+    proc = start_node(*ros_args, module=module)
     probe = Probe(probe_name)
     try:
         yield proc, probe

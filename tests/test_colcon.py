@@ -29,10 +29,11 @@ def test_colcon_build_installs_executables_and_data(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     prefix = tmp_path / 'install' / 'cocpg_ros'
-    for exe in ('cocpg', 'cocpg_node'):  # where `ros2 run cocpg_ros <exe>` looks
+    for exe in ('cocpg', 'cocpg_node', 'daq_node'):  # where `ros2 run cocpg_ros <exe>` looks
         assert os.access(prefix / 'lib' / 'cocpg_ros' / exe, os.X_OK), exe
     share = prefix / 'share' / 'cocpg_ros'
-    for f in ('package.xml', 'config/cocpg.yaml', 'launch/cocpg.launch.py'):
+    for f in ('package.xml', 'config/cocpg.yaml', 'launch/cocpg.launch.py',
+              'bags/gaitprint_healthy_young/metadata.yaml'):
         assert (share / f).is_file(), f
     assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'cocpg_ros').is_file()

@@ -1,0 +1,275 @@
+"""
+daq_node: a simulated potentiometer and DAQ that replays recorded gait from a bag.
+
+``ros2 run cocpg_ros daq_node --ros-args -p bag:=bags/gaitprint_healthy_young``
+
+It samples the recording at ``rate_hz`` (default 1000, as the paper's dSPACE DS1103 did) by
+linear interpolation, at ``speed`` times real time, from ``start_offset`` seconds into it,
+looping if ``loop``; passes each angle through the sensor chain (potentiometer: volts =
+``pot_offset + pot_gain * angle``; latency; white noise; an ADC of ``adc_bits`` over
+``[adc_min, adc_max]`` volts that clips and quantises), converts back to an angle, and
+publishes ``sensor_msgs/JointState`` on ``/daq/joint_states`` (rad) and the heel contacts
+(``std_msgs/UInt8MultiArray`` ``[right, left]``) on ``/daq/heel_contact``.  ``~/restart``
+(``std_srvs/Trigger``) starts the replay again at ``start_offset``.  A bag that is missing,
+damaged, empty, of the wrong type or without the joints stops the node at once with a
+message naming the file and what is wrong (exit status 1).
+"""
+
+import math
+import os
+import sys
+import threading
+
+from cocpg_ros.fixed_rate import FixedRateLoop
+from cocpg_ros.gait_io import CONTACT_TOPIC, GaitDataError, JOINT_TOPIC, JOINTS, read_bag
+import numpy as np
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import MultiArrayDimension, UInt8MultiArray
+from std_srvs.srv import Trigger
+
+NODE_NAME = 'daq'
+LIVE = ('loop', 'speed', 'start_offset', 'latency', 'noise_std', 'pot_gain', 'pot_offset')
+DEFAULT_BAG = 'gaitprint_healthy_young'
+
+
+def default_bag() -> str:
+    """Return the shipped GaitPrint bag: from the installed share, else from the source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = os.path.join(get_package_share_directory('cocpg_ros'), 'bags', DEFAULT_BAG)
+        if os.path.isdir(path):
+            return path
+    except Exception:  # noqa: B902 - not installed with colcon: use the source tree
+        pass
+    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'bags',
+                        DEFAULT_BAG)
+
+
+class SensorChain:
+    """
+    Angle (rad) -> potentiometer volts -> noise -> ADC (clip, quantise) -> angle (rad).
+
+    Vectorised over joints; ``rng`` draws the white noise (seeded, so runs repeat).
+    """
+
+    def __init__(self, gain, offset, bits, vmin, vmax, noise_std, seed=0):
+        if not gain > 0.0 or not vmax > vmin or not 1 <= bits <= 32 or noise_std < 0.0:
+            raise ValueError('sensor chain needs pot_gain > 0, adc_max > adc_min, '
+                             'adc_bits in 1..32 and noise_std >= 0')
+        self.gain, self.offset = float(gain), float(offset)
+        self.vmin, self.vmax = float(vmin), float(vmax)
+        self.lsb = (self.vmax - self.vmin) / (2 ** int(bits) - 1)
+        self.noise_std = float(noise_std)
+        self.rng = np.random.default_rng(seed)
+
+    def angle_range(self):
+        """Return the angles (rad) the ADC can represent without clipping."""
+        return ((self.vmin - self.offset) / self.gain, (self.vmax - self.offset) / self.gain)
+
+    def measure(self, angles):
+        """Return what the chain reports for the true ``angles`` (rad, array)."""
+        v = self.offset + self.gain * np.asarray(angles, float)
+        if self.noise_std > 0.0:
+            v = v + self.rng.normal(0.0, self.noise_std, v.shape)
+        v = np.clip(v, self.vmin, self.vmax)
+        code = np.round((v - self.vmin) / self.lsb)
+        return (self.vmin + code * self.lsb - self.offset) / self.gain
+
+
+def _d(description, lo=None, hi=None, integer=False, read_only=False):
+    d = ParameterDescriptor(description=description, read_only=read_only)
+    if lo is not None:
+        if integer:
+            d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                         to_value=float(hi), step=0.0)]
+    return d
+
+
+class DaqNode(Node):
+    """The simulated DAQ; ``**kwargs`` go to ``rclpy.node.Node``."""
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        d = self.declare_parameter
+        d('bag', '', _d('rosbag2 folder to replay (default: the shipped GaitPrint walk); '
+                        'read-only', read_only=True))
+        d('rate_hz', 1000, _d('samples per second (Hz); read-only', 1, 10000, True, True))
+        d('joint_names', list(JOINTS), _d('joints to replay, in the generator order; '
+                                          'read-only', read_only=True))
+        d('loop', True, _d('start again at start_offset when the recording ends'))
+        d('speed', 1.0, _d('time scale of the replay: 1.2 plays it 20 % faster', 0.1, 5.0))
+        d('start_offset', 0.0, _d('where the replay starts in the recording (s); applies at '
+                                  'start and on ~/restart', 0.0, 1e6))
+        d('pot_gain', 1.6, _d('potentiometer gain (V/rad)', 1e-3, 1e3))
+        d('pot_offset', 0.0, _d('potentiometer output at angle 0 (V)', -100.0, 100.0))
+        d('adc_bits', 16, _d('ADC resolution (bits)', 1, 32, True, True))
+        d('adc_min', -10.0, _d('ADC input range, lower end (V); read-only', -100.0, 100.0,
+                               read_only=True))
+        d('adc_max', 10.0, _d('ADC input range, upper end (V); read-only', -100.0, 100.0,
+                              read_only=True))
+        d('noise_std', 0.001, _d('white noise on the potentiometer voltage (V, standard '
+                                 'deviation)', 0.0, 10.0))
+        d('latency', 0.0, _d('sensor latency (s): each sample shows the angle this long '
+                             'before its stamp', 0.0, 1.0))
+        d('seed', 0, _d('seed of the noise; read-only', 0, 2 ** 31 - 1, True, True))
+        d('realtime_priority', 0, _d('SCHED_FIFO priority of the sample thread (0 = off); '
+                                     'read-only', 0, 98, True, True))
+        p = {name: self.get_parameter(name).value for name in (
+            'bag', 'rate_hz', 'joint_names', 'pot_gain', 'pot_offset', 'adc_bits', 'adc_min',
+            'adc_max', 'noise_std', 'seed', 'realtime_priority')}
+        self.bag = p['bag'] or default_bag()
+        self.joint_names = list(p['joint_names'])
+        self.rec = read_bag(self.bag, self.joint_names)  # GaitDataError: stops the node
+        self.chain = SensorChain(p['pot_gain'], p['pot_offset'], p['adc_bits'], p['adc_min'],
+                                 p['adc_max'], p['noise_std'], p['seed'])
+        lo, hi = self.chain.angle_range()
+        rad = np.radians(self.rec.angles)
+        if rad.min() < lo or rad.max() > hi:
+            self.get_logger().warning(
+                f'the recording spans {rad.min():.3f}..{rad.max():.3f} rad but the ADC '
+                f'covers {lo:.3f}..{hi:.3f} rad: samples outside will clip')
+        self._t = self.rec.t
+        self._rad = rad
+        self._contacts = self.rec.contacts
+        self._lock = threading.Lock()
+        self._start_ns = None  # stamp at which the replay (re)started
+        self._restarted = threading.Event()
+        self.finished = False
+        self._live = {n: self.get_parameter(n).value for n in LIVE}
+        self.add_on_set_parameters_callback(self._on_set)
+        self.add_post_set_parameters_callback(self._post_set)
+        # Reliable, depth 10: like the generator's output.
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub = self.create_publisher(JointState, JOINT_TOPIC, qos)
+        self._pub_contact = None
+        if self._contacts is not None:
+            self._pub_contact = self.create_publisher(UInt8MultiArray, CONTACT_TOPIC, qos)
+        self.create_service(Trigger, '~/restart', self._srv_restart)
+        self._msg = JointState()
+        self._msg.name = self.joint_names
+        self._cmsg = UInt8MultiArray()
+        self._cmsg.layout.dim = [MultiArrayDimension(label='right,left', size=2, stride=2)]
+        self._sampler = FixedRateLoop(self, int(p['rate_hz']), self._publish_sample,
+                                      'daq_loop', int(p['realtime_priority']))
+        self.get_logger().info(
+            f'replaying {self.bag}: {len(self._t)} samples over {self._t[-1]:.2f} s at '
+            f'{p["rate_hz"]} Hz')
+
+    def _on_set(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+        for prm in params:
+            if prm.name in ('speed', 'start_offset', 'latency', 'noise_std', 'pot_gain',
+                            'pot_offset') and not math.isfinite(float(prm.value)):
+                return SetParametersResult(successful=False, reason=f'{prm.name} must be '
+                                           'finite')
+            if prm.name == 'start_offset' and float(prm.value) >= self._t[-1]:
+                return SetParametersResult(successful=False, reason=(
+                    f'start_offset must be below the recording length {self._t[-1]:g} s'))
+        return SetParametersResult(successful=True)
+
+    def _post_set(self, params):
+        with self._lock:
+            for prm in params:
+                if prm.name in LIVE:
+                    self._live[prm.name] = prm.value
+            if any(prm.name in ('pot_gain', 'pot_offset', 'noise_std') for prm in params):
+                lv = self._live
+                self.chain = SensorChain(lv['pot_gain'], lv['pot_offset'],
+                                         self.get_parameter('adc_bits').value,
+                                         self.get_parameter('adc_min').value,
+                                         self.get_parameter('adc_max').value, lv['noise_std'],
+                                         self.get_parameter('seed').value)
+
+    def replay_time(self, stamp_ns: int) -> float:
+        """Return the time in the recording (s) that the sample stamped ``stamp_ns`` shows."""
+        lv = self._live
+        tau = lv['start_offset'] + lv['speed'] * ((stamp_ns - self._start_ns) * 1e-9
+                                                  - lv['latency'])
+        return max(tau, 0.0)
+
+    def _publish_sample(self, stamp_ns: int):
+        with self._lock:
+            if self._start_ns is None:  # start, or ~/restart: this sample is the first
+                self._start_ns = stamp_ns
+                self._restarted.set()
+            tau = self.replay_time(stamp_ns)
+            end = self._t[-1]
+            if tau > end:
+                if not self._live['loop']:
+                    if not self.finished:
+                        self.finished = True
+                        self.get_logger().info('end of the recording (loop is false)')
+                    return
+                tau %= end
+        i = int(np.searchsorted(self._t, tau, side='right')) - 1
+        i = min(max(i, 0), len(self._t) - 2)
+        w = (tau - self._t[i]) / (self._t[i + 1] - self._t[i])
+        true = (1.0 - w) * self._rad[i] + w * self._rad[i + 1]
+        msg = self._msg
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        msg.position = self.chain.measure(true).tolist()
+        self._pub.publish(msg)
+        if self._pub_contact is not None:
+            self._cmsg.data = [int(v) for v in self._contacts[i]]  # zero-order hold
+            self._pub_contact.publish(self._cmsg)
+
+    def _srv_restart(self, request, response):
+        with self._lock:
+            # The next sample restarts the replay at start_offset; its stamp is reported.
+            self._restarted.clear()
+            self._start_ns = None
+            self.finished = False
+            offset = self._live['start_offset']
+        if not self._restarted.wait(timeout=1.0):
+            response.success = False
+            response.message = 'the sample loop did not run within 1 s'
+            return response
+        stamp = self._start_ns
+        response.success = True
+        response.message = (f'replay restarts at {offset:g} s of the recording from stamp '
+                            f'{stamp} ns')
+        return response
+
+    def start(self):
+        """Start the sample thread."""
+        self._sampler.start()
+
+    def stop(self):
+        """Stop the sample thread."""
+        self._sampler.stop()
+
+
+def main(args=None):
+    """Run the DAQ until Ctrl-C; exit 1 with a one-line message on a bad bag or setting."""
+    sys.setswitchinterval(1e-4)  # as in cocpg_node: keep the sample thread's GIL waits short
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = DaqNode()
+        except (GaitDataError, ValueError, rclpy.exceptions.InvalidParameterValueException,
+                rclpy.exceptions.InvalidParameterTypeException,
+                rclpy.exceptions.ParameterException) as e:
+            print(f'daq_node: cannot start: {e}', file=sys.stderr)
+            return 1
+        node.start()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
