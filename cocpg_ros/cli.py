@@ -6,6 +6,7 @@ Errors in the arguments print one line on stderr and exit with status 2.
 
 import argparse
 import csv
+import os
 import re
 import sys
 from typing import List, Optional, Sequence
@@ -125,6 +126,17 @@ def _parser() -> argparse.ArgumentParser:
     bag.add_argument('--joint-names', metavar='RH,LH,RK,LK',
                      help='joint names in the JointState (default: right_hip, left_hip, '
                      'right_knee, left_knee)')
+    rec = sub.add_parser(
+        'record', help='record topics into a rosbag2 MCAP bag until Ctrl-C or SIGTERM',
+        description='Record topics into a rosbag2 bag (version 9, MCAP), with the receive '
+        'time as log time and every message as it arrived (its own stamp kept). Ctrl-C or '
+        'SIGTERM finishes the bag so that everything received is readable.')
+    rec.add_argument('-o', '--output', required=True, metavar='OUT',
+                     help='bag folder to create (an existing one is refused)')
+    rec.add_argument('topics', nargs='*', metavar='TOPIC',
+                     help='topics (default: /cocpg/reference /cocpg/phase /daq/joint_states)')
+    rec.add_argument('--duration', type=float, default=0.0, metavar='S',
+                     help='stop by itself after S seconds (default: run until stopped)')
     return top
 
 
@@ -198,6 +210,15 @@ def _bag_from_csv(args) -> int:
     return 0
 
 
+def _record(args) -> int:
+    from cocpg_ros.recorder import record
+    if os.path.exists(args.output):
+        raise UsageError(f'{args.output} exists already; choose a new output folder')
+    if args.duration < 0.0:
+        raise UsageError(f'--duration must be >= 0 s, got {args.duration:g}')
+    return record(args.output, args.topics, args.duration)
+
+
 def summary(sim) -> str:
     """Return a few lines describing a simulation: ranges, frequency, time ratio, lag."""
     from cocpg_core import analysis
@@ -229,7 +250,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if args.command is None:
             parser.print_help()
             return 2
-        return {'simulate': _simulate, 'bag-from-csv': _bag_from_csv}[args.command](args)
+        commands = {'simulate': _simulate, 'bag-from-csv': _bag_from_csv, 'record': _record}
+        return commands[args.command](args)
     except UsageError as e:
         print(f'error: {e}', file=sys.stderr)
         return 2

@@ -1,0 +1,145 @@
+"""
+``cocpg record -o OUT [TOPICS...]``: record topics into a rosbag2 (version 9, MCAP) bag.
+
+Each message is stored as it arrived on the wire (its own header stamp untouched), with the
+receive time as the bag's log time.  Topics may appear late: they are looked up every half
+second and subscribed when they show up.  Subscriptions only queue the serialized bytes; one
+writer thread writes them, so a slow disk does not slow the callbacks.  On Ctrl-C or SIGTERM
+the queue is drained and the bag is closed, so everything received is readable; an existing
+OUT is refused, never overwritten.
+"""
+
+import importlib
+import os
+import queue
+import sys
+import threading
+import time
+from typing import Dict, Sequence
+
+DEFAULT_TOPICS = ('/cocpg/reference', '/cocpg/phase', '/daq/joint_states')
+DISCOVERY_PERIOD_S = 0.5
+
+
+def get_message(msgtype: str):
+    """Return the Python class of a ROS 2 message type name like 'std_msgs/msg/Float64'."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+class RecorderError(Exception):
+    """A recording that cannot start; the message says why."""
+
+
+class Recorder:
+    """
+    Record ``topics`` of ``node`` into the bag folder ``out`` (see the module docstring).
+
+    Attributes: ``received`` (messages queued per topic) and ``written`` (messages written).
+    """
+
+    def __init__(self, node, out: str, topics: Sequence[str]):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import get_typestore, Stores
+        if os.path.exists(out):
+            raise RecorderError(f'{out} exists already; choose a new output folder')
+        self.node = node
+        self.topics = list(topics)
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.out = out
+        self.received: Dict[str, int] = dict.fromkeys(self.topics, 0)
+        self.written = 0
+        self._conns = {}
+        self._subs = {}
+        self._queue: 'queue.Queue' = queue.Queue()
+        self._thread = threading.Thread(target=self._write_loop, name='bag_writer',
+                                        daemon=True)
+        self._thread.start()
+        node.create_timer(DISCOVERY_PERIOD_S, self.discover)
+
+    def discover(self) -> None:
+        """Subscribe to every requested topic that now exists."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        known = dict(self.node.get_topic_names_and_types())
+        for topic in self.topics:
+            if topic in self._subs or topic not in known:
+                continue
+            msgtype = known[topic][0]
+            try:
+                cls = get_message(msgtype)
+                if msgtype not in self.typestore.types:
+                    raise KeyError(f'{msgtype} is not a ROS 2 Jazzy standard type')
+            except Exception as e:  # noqa: B902 - an unknown type must not stop the others
+                self.node.get_logger().error(f'cannot record {topic} ({msgtype}): {e}')
+                self._subs[topic] = None
+                continue
+            # The writer is not thread-safe: its connections are added on its own thread,
+            # queued before the topic's first message.
+            self._queue.put(('add', topic, msgtype))
+            # Reliable, deep queue: the recorder must keep up with 3 kHz without loss.
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+            self._subs[topic] = self.node.create_subscription(
+                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
+            self.node.get_logger().info(f'recording {topic} ({msgtype})')
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self._queue.put((topic, time.time_ns(), data))
+        self.received[topic] += 1
+
+    def _write_loop(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            topic, stamp, data = item
+            if topic == 'add':
+                self._conns[stamp] = self.writer.add_connection(stamp, data,
+                                                                typestore=self.typestore)
+                continue
+            self.writer.write(self._conns[topic], stamp, data)
+            self.written += 1
+
+    def close(self) -> None:
+        """Write what is queued and close the bag (its summary makes it readable)."""
+        for sub in self._subs.values():
+            if sub is not None:
+                self.node.destroy_subscription(sub)
+        self._queue.put(None)
+        self._thread.join()
+        self.writer.close()
+
+
+def record(out: str, topics: Sequence[str], duration: float = 0.0) -> int:
+    """Run the recorder until Ctrl-C, SIGTERM or ``duration`` s; return the exit status."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.node import Node
+    rclpy.init()
+    node = Node('cocpg_recorder')
+    try:
+        rec = Recorder(node, out, topics or DEFAULT_TOPICS)
+    except RecorderError as e:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        print(f'error: cocpg record: {e}', file=sys.stderr)
+        return 2
+    t_end = time.monotonic() + duration if duration > 0 else None
+    last = time.monotonic()
+    try:
+        while rclpy.ok() and (t_end is None or time.monotonic() < t_end):
+            rclpy.spin_once(node, timeout_sec=0.1)
+            if time.monotonic() - last > 5.0:
+                last = time.monotonic()
+                counts = ', '.join(f'{t} {n}' for t, n in rec.received.items())
+                print(f'recorded: {counts}', file=sys.stderr, flush=True)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        rec.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    counts = ', '.join(f'{t}: {n}' for t, n in rec.received.items())
+    print(f'wrote {out}: {rec.written} messages ({counts})')
+    return 0
