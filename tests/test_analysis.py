@@ -77,3 +77,19 @@ def test_too_short_or_bad_input_is_refused():
     x[10] = np.nan
     with pytest.raises(ValueError, match='finite'):
         analysis.time_ratio(T, x)
+
+
+def test_compare_identical_streams_and_a_known_offset_at_another_cadence():
+    from cocpg_core.compare import compare
+    t = np.arange(0.0, 12.0, 0.002)
+    four = np.column_stack([hip_like(t), hip_like(t, lag=0.5), 30 + hip_like(t, lag=0.2),
+                            30 + hip_like(t, lag=0.7)])
+    same = compare(t, four, t, four)
+    assert max(same.rms.values()) < 1e-9 and max(same.max_abs.values()) < 1e-9
+    # The measured stream walks 10 % slower and sits 5 deg higher: only the offset remains.
+    slow = np.column_stack([hip_like(t, 0.9), hip_like(t, 0.9, lag=0.5),
+                            30 + hip_like(t, 0.9, lag=0.2), 30 + hip_like(t, 0.9, lag=0.7)])
+    cmp = compare(t, four, t, slow + 5.0)
+    for j in cmp.rms:
+        assert abs(cmp.rms[j] - 5.0) < 0.2 and abs(cmp.max_abs[j] - 5.0) < 0.5
+    assert abs(cmp.stride_frequency[0] - 1.0) < 1e-3 and abs(cmp.stride_frequency[1] - 0.9) < 1e-3

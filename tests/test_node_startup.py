@@ -47,11 +47,12 @@ def test_params_file_with_whole_numbers_loads(tmp_path):
     assert proc.returncode == 0, proc.stderr_text
 
 
-def test_launch_file_is_importable():
+@pytest.mark.parametrize('name', ['cocpg.launch.py', 'closed_loop.launch.py'])
+def test_launch_files_are_importable(name):
     launch = pytest.importorskip('launch')
     pytest.importorskip('launch_ros')
-    spec = importlib.util.spec_from_file_location(
-        'cocpg_launch', os.path.join(ROOT, 'launch', 'cocpg.launch.py'))
+    spec = importlib.util.spec_from_file_location('cocpg_launch',
+                                                  os.path.join(ROOT, 'launch', name))
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert isinstance(mod.generate_launch_description(), launch.LaunchDescription)
