@@ -22,6 +22,7 @@ import threading
 
 from cocpg_ros.fixed_rate import FixedRateLoop
 from cocpg_ros.gait_io import CONTACT_TOPIC, GaitDataError, JOINT_TOPIC, JOINTS, read_bag
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
@@ -152,6 +153,8 @@ class DaqNode(Node):
         if self._contacts is not None:
             self._pub_contact = self.create_publisher(UInt8MultiArray, CONTACT_TOPIC, qos)
         self.create_service(Trigger, '~/restart', self._srv_restart)
+        self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, self._publish_diagnostics)
         self._msg = JointState()
         self._msg.name = self.joint_names
         self._cmsg = UInt8MultiArray()
@@ -236,6 +239,28 @@ class DaqNode(Node):
         response.message = (f'replay restarts at {offset:g} s of the recording from stamp '
                             f'{stamp} ns')
         return response
+
+    def _publish_diagnostics(self):
+        loop = self._sampler
+        p50, p99, pmax = loop.percentiles_us([0.5, 0.99, 1.0])
+        level, message = DiagnosticStatus.OK, 'replaying'
+        if self.finished:
+            message = 'end of the recording (loop is false)'
+        if loop.running and not loop.alive:
+            level, message = DiagnosticStatus.ERROR, 'the sample loop has stopped'
+        elif loop.errors:
+            level, message = DiagnosticStatus.WARN, f'{loop.errors} samples failed to publish'
+        values = {'bag': self.bag, 'rate_hz': str(loop.rate_hz),
+                  'samples_published': str(loop.samples), 'tick_lateness_p50_us': f'{p50:.0f}',
+                  'tick_lateness_p99_us': f'{p99:.0f}', 'tick_lateness_max_us': f'{pmax:.0f}',
+                  'clock_reanchors': str(loop.reanchors), 'loop_errors': str(loop.errors),
+                  'speed': str(self._live['speed']), 'loop': str(self._live['loop'])}
+        status = DiagnosticStatus(level=level, name=f'{self.get_name()}: gait replay',
+                                  message=message, hardware_id=self.get_fully_qualified_name(),
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._pub_diag.publish(arr)
 
     def start(self):
         """Start the sample thread."""
