@@ -114,10 +114,14 @@ class Recorder:
 def record(out: str, topics: Sequence[str], duration: float = 0.0) -> int:
     """Run the recorder until Ctrl-C, SIGTERM or ``duration`` s; return the exit status."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
     rclpy.init()
     node = Node('cocpg_recorder')
+    # One executor for the whole run: rclpy.spin_once would add and remove the node on every
+    # call, which costs a noticeable share of the CPU at thousands of messages per second.
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
         rec = Recorder(node, out, topics or DEFAULT_TOPICS)
     except RecorderError as e:
@@ -129,7 +133,7 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0) -> int:
     last = time.monotonic()
     try:
         while rclpy.ok() and (t_end is None or time.monotonic() < t_end):
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
             if time.monotonic() - last > 5.0:
                 last = time.monotonic()
                 counts = ', '.join(f'{t} {n}' for t, n in rec.received.items())
@@ -138,6 +142,7 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0) -> int:
         pass
     finally:
         rec.close()
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     counts = ', '.join(f'{t}: {n}' for t, n in rec.received.items())
