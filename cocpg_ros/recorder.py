@@ -133,7 +133,12 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0) -> int:
     last = time.monotonic()
     try:
         while rclpy.ok() and (t_end is None or time.monotonic() < t_end):
-            executor.spin_once(timeout_sec=0.1)
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except Exception:  # noqa: B902 - SIGTERM may invalidate the context mid-call
+                if rclpy.ok():
+                    raise
+                break  # shutting down: close the bag below
             if time.monotonic() - last > 5.0:
                 last = time.monotonic()
                 counts = ', '.join(f'{t} {n}' for t, n in rec.received.items())
