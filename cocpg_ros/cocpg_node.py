@@ -29,12 +29,10 @@ from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, stor
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS, Limits,
                                   Reference)
-from cocpg_ros.fixed_rate import FixedRateLoop
+from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -46,7 +44,6 @@ NODE_NAME = 'cocpg'
 # Largest perturbation component (model coordinates): the paper's pulse of 45 fits; larger
 # ones only take the model further from the cycle, where the output limits then act.
 MAX_PULSE = 50.0
-GIL_SWITCH_INTERVAL_S = 1e-4
 WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thread
 DEG = math.pi / 180.0
 
@@ -409,30 +406,7 @@ class CocpgNode(Node):
 
 def main(args=None):
     """Run the node until Ctrl-C or shutdown; exit 1 with a clear message on bad config."""
-    # The sample thread shares the GIL with the executor thread (parameter callbacks, a
-    # shape's calibration).  Python's default switch interval of 5 ms would let a busy
-    # callback hold the sample thread back for that long; 0.1 ms bounds the wait.
-    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = CocpgNode()
-        except (ConfigError, rclpy.exceptions.InvalidParameterValueException,
-                rclpy.exceptions.InvalidParameterTypeException,
-                rclpy.exceptions.ParameterException) as e:
-            print(f'cocpg_node: cannot start: {e}', file=sys.stderr)
-            return 1
-        node.start()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.stop()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(CocpgNode, 'cocpg_node', (ConfigError,), args)
 
 
 if __name__ == '__main__':

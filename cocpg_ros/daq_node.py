@@ -20,13 +20,11 @@ import os
 import sys
 import threading
 
-from cocpg_ros.fixed_rate import FixedRateLoop
+from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.gait_io import CONTACT_TOPIC, GaitDataError, JOINT_TOPIC, JOINTS, read_bag
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -273,27 +271,7 @@ class DaqNode(Node):
 
 def main(args=None):
     """Run the DAQ until Ctrl-C; exit 1 with a one-line message on a bad bag or setting."""
-    sys.setswitchinterval(1e-4)  # as in cocpg_node: keep the sample thread's GIL waits short
-    rclpy.init(args=args)
-    node = None
-    try:
-        try:
-            node = DaqNode()
-        except (GaitDataError, ValueError, rclpy.exceptions.InvalidParameterValueException,
-                rclpy.exceptions.InvalidParameterTypeException,
-                rclpy.exceptions.ParameterException) as e:
-            print(f'daq_node: cannot start: {e}', file=sys.stderr)
-            return 1
-        node.start()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.stop()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(DaqNode, 'daq_node', (GaitDataError, ValueError), args)
 
 
 if __name__ == '__main__':

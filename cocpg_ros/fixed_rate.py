@@ -12,11 +12,13 @@ loop never drifts from the clock.  A clock jump (a sim-time reset, a stall longe
 
 from collections import deque
 import os
+import sys
 import threading
 import time
 from typing import Callable, List, Optional
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 
 # Sleep until this long before a deadline, then spin: time.sleep overshoots by 50-100 us.
 # The spin costs about SPIN_BEFORE_S * rate_hz of a core (6 % at 1 kHz).
@@ -25,6 +27,7 @@ SPIN_BEFORE_S = 60e-6
 # (a stalled process or a clock jump): catching up seconds of samples at once is not useful.
 MAX_CATCH_UP_S = 0.25
 LATENESS_WINDOW = 2000  # samples kept for the lateness percentiles
+GIL_SWITCH_INTERVAL_S = 1e-4  # bounds how long a busy callback holds back the sample loop
 
 
 class FixedRateLoop:
@@ -129,3 +132,36 @@ class FixedRateLoop:
                     if self.errors <= 3:
                         self.node.get_logger().error(f'a sample failed: {e!r}')
                 k += 1
+
+
+def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None) -> int:
+    """
+    Run a node with a sample loop (``start``/``stop``) until Ctrl-C or shutdown.
+
+    ``factory()`` builds the node; one of ``config_errors`` (or an rclpy parameter error)
+    raised there prints ``<name>: cannot start: <reason>`` and returns 1.  Sets the GIL switch
+    interval to ``GIL_SWITCH_INTERVAL_S`` first: the sample thread shares the GIL with the
+    executor thread, and Python's default of 5 ms would let a busy callback hold it back.
+    """
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+    rclpy.init(args=args)
+    node = None
+    errors = tuple(config_errors) + (rclpy.exceptions.InvalidParameterValueException,
+                                     rclpy.exceptions.InvalidParameterTypeException,
+                                     rclpy.exceptions.ParameterException)
+    try:
+        try:
+            node = factory()
+        except errors as e:
+            print(f'{name}: cannot start: {e}', file=sys.stderr)
+            return 1
+        node.start()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.stop()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
