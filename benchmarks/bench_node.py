@@ -46,12 +46,13 @@ Markdown tables.  The exit status is 0 if all 1 kHz targets are met, 1 if not.
 import argparse
 import os
 import platform
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 
+import bench_common
+from bench_common import child_env, cpu_seconds, fmt, tail
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
@@ -70,13 +71,11 @@ JOINT_NAMES = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 PUB_DEPTH = 10            # publisher history, as the node's (reliable, keep last)
 SUB_DEPTH = 1000          # subscriber history: a slow callback should not drop samples
 READY_TIMEOUT_S = 60.0    # wait this long for the first message (startup + discovery)
-STOP_TIMEOUT_S = 10.0     # SIGINT, then kill after this long
 DIAG_KEYS = ('achieved_rate_hz', 'tick_lateness_p50_us', 'tick_lateness_p99_us',
              'tick_lateness_max_us', 'samples_published', 'clock_reanchors', 'loop_errors')
 TARGET_RATE_HZ = 999.5    # at 1 kHz
 TARGET_P99_US = 200.0     # node-side lateness, median over diagnostics messages
 TARGET_CPU_PCT = 25.0     # of one core
-CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
 def progress(msg):
@@ -90,6 +89,11 @@ def progress(msg):
 
     """
     print(f'[bench_node {time.strftime("%H:%M:%S")}] {msg}', file=sys.stderr, flush=True)
+
+
+def stop(proc, name, *args, **kwargs):
+    """Stop a child process (``bench_common.stop``) with this script's progress lines."""
+    bench_common.stop(proc, name, *args, say=progress, **kwargs)
 
 
 # -- subscriber role ------------------------------------------------------------------------
@@ -221,80 +225,6 @@ def run_baseline(rate_hz, out_dir):
 
 
 # -- main role ------------------------------------------------------------------------------
-
-def child_env():
-    """Return the environment for the child processes: the repository on PYTHONPATH."""
-    env = dict(os.environ)
-    env['PYTHONPATH'] = ROOT + os.pathsep + env.get('PYTHONPATH', '')
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return env
-
-
-def cpu_seconds(pid):
-    """
-    Return utime + stime of a process in seconds, from ``/proc/<pid>/stat``.
-
-    Parameters
-    ----------
-    pid : int
-        Process id.
-
-    Returns
-    -------
-    float
-        User plus system CPU time consumed so far (s).
-
-    """
-    with open(f'/proc/{pid}/stat') as f:
-        fields = f.read().rsplit(')', 1)[1].split()
-    # fields[0] is field 3 (state); utime and stime are fields 14 and 15.
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
-
-
-def stop(proc, name):
-    """
-    Stop a child with SIGINT (as Ctrl-C), killing it if it does not exit in time.
-
-    Parameters
-    ----------
-    proc : subprocess.Popen
-        The child.
-    name : str
-        Its name, for the progress line.
-
-    """
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            progress(f'{name} did not exit after SIGINT; killing it')
-            proc.kill()
-            proc.wait()
-
-
-def tail(path, n=15):
-    """
-    Return the last ``n`` lines of a text file.
-
-    Parameters
-    ----------
-    path : str
-        The file.
-    n : int
-        Number of lines.
-
-    Returns
-    -------
-    str
-        The lines, joined.
-
-    """
-    try:
-        with open(path, errors='replace') as f:
-            return ''.join(f.readlines()[-n:])
-    except OSError:
-        return ''
 
 
 def measure(kind, rate_hz, duration, warmup, tmp, node_params=()):
@@ -464,28 +394,6 @@ def analyse(raw, rate_hz):
             m[k] = nan
         m['late_p99_over'] = m['reanchors'] = m['loop_errors'] = None
     return m
-
-
-def fmt(value, spec):
-    """
-    Format a number for a table cell; NaN and None become a dash.
-
-    Parameters
-    ----------
-    value : float, int or None
-        The number.
-    spec : str
-        Format specification, e.g. ``'.1f'``.
-
-    Returns
-    -------
-    str
-        The cell text.
-
-    """
-    if value is None or (isinstance(value, float) and np.isnan(value)):
-        return '-'
-    return format(value, spec)
 
 
 ROWS = [

@@ -56,6 +56,8 @@ import sys
 import tempfile
 import time
 
+import bench_common
+from bench_common import child_env, cpu_seconds, fmt, tail
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
@@ -83,12 +85,10 @@ MATCH_SETTLE_S = 1.0      # then this long, so that both sides have matched
 ACK_TIMEOUT_S = 20.0      # wait_for_all_acked at the end of sending
 DRAIN_S = 2.0             # SIGTERM to the recorder this long after the publisher exits
 READY_TIMEOUT_S = 60.0    # wait this long for a first message (startup + discovery)
-STOP_TIMEOUT_S = 10.0     # SIGINT, then kill after this long
 CLOSE_TIMEOUT_S = 120.0   # the recorder writes its queue on SIGTERM: give it time
 DIAG_KEYS = ('tick_lateness_p50_us', 'tick_lateness_p99_us', 'tick_lateness_max_us',
              'samples_published', 'clock_reanchors', 'loop_errors')
 DEMO_RATE = 3000          # messages/s the closed-loop demo records
-CLK_TCK = os.sysconf('SC_CLK_TCK')
 
 
 def progress(msg):
@@ -102,6 +102,11 @@ def progress(msg):
 
     """
     print(f'[bench_replay {time.strftime("%H:%M:%S")}] {msg}', file=sys.stderr, flush=True)
+
+
+def stop(proc, name, *args, **kwargs):
+    """Stop a child process (``bench_common.stop``) with this script's progress lines."""
+    bench_common.stop(proc, name, *args, say=progress, **kwargs)
 
 
 # -- subscriber role (DAQ) -----------------------------------------------------------------
@@ -253,90 +258,6 @@ def run_publisher(rate_hz, duration, out_dir):
 
 # -- main role: helpers -------------------------------------------------------------------
 
-def child_env():
-    """Return the environment for the child processes: the repository on PYTHONPATH."""
-    env = dict(os.environ)
-    env['PYTHONPATH'] = ROOT + os.pathsep + env.get('PYTHONPATH', '')
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return env
-
-
-def cpu_seconds(pid, tid=None):
-    """
-    Return utime + stime of a process in seconds, from ``/proc/<pid>/stat``.
-
-    Parameters
-    ----------
-    pid : int
-        Process id.
-    tid : int or None
-        A thread id: the time of that thread of ``pid`` alone; None for the whole process.
-
-    Returns
-    -------
-    float
-        User plus system CPU time consumed so far (s); NaN if the process is gone.
-
-    """
-    try:
-        path = f'/proc/{pid}/stat' if tid is None else f'/proc/{pid}/task/{tid}/stat'
-        with open(path) as f:
-            fields = f.read().rsplit(')', 1)[1].split()
-    except OSError:
-        return float('nan')
-    # fields[0] is field 3 (state); utime and stime are fields 14 and 15.
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
-
-
-def stop(proc, name, sig=signal.SIGINT, timeout=STOP_TIMEOUT_S):
-    """
-    Stop a child with a signal, killing it if it does not exit in time.
-
-    Parameters
-    ----------
-    proc : subprocess.Popen
-        The child.
-    name : str
-        Its name, for the progress line.
-    sig : int
-        The signal (SIGINT, as Ctrl-C, by default).
-    timeout : float
-        How long to wait for it to exit (s).
-
-    """
-    if proc.poll() is None:
-        proc.send_signal(sig)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            progress(f'{name} did not exit {timeout:g} s after signal {sig}; killing it')
-            proc.kill()
-            proc.wait()
-
-
-def tail(path, n=15):
-    """
-    Return the last ``n`` lines of a text file.
-
-    Parameters
-    ----------
-    path : str
-        The file.
-    n : int
-        Number of lines.
-
-    Returns
-    -------
-    str
-        The lines, joined.
-
-    """
-    try:
-        with open(path, errors='replace') as f:
-            return ''.join(f.readlines()[-n:])
-    except OSError:
-        return ''
-
 
 def wait_for_file(path, procs, timeout, what):
     """
@@ -370,28 +291,6 @@ def wait_for_file(path, procs, timeout, what):
                 f'{name}:\n{tail(log)}' for _, name, log in procs))
         time.sleep(0.01)
     return time.monotonic() - start
-
-
-def fmt(value, spec):
-    """
-    Format a number for a table cell; NaN and None become a dash.
-
-    Parameters
-    ----------
-    value : float, int or None
-        The number.
-    spec : str
-        Format specification, e.g. ``'.1f'``.
-
-    Returns
-    -------
-    str
-        The cell text.
-
-    """
-    if value is None or (isinstance(value, float) and np.isnan(value)):
-        return '-'
-    return format(value, spec)
 
 
 # -- part 1: the DAQ replay ----------------------------------------------------------------
