@@ -128,3 +128,103 @@ def fmt(value, spec):
     if value is None or (isinstance(value, float) and np.isnan(value)):
         return '-'
     return format(value, spec)
+
+
+def stream_metrics(rows, t0_ns, t1_ns, rate_hz):
+    """
+    Return loss, grid and delay metrics of a stamped stream received in a window.
+
+    Parameters
+    ----------
+    rows : numpy.ndarray, shape (n, 2)
+        Header stamp and receive time of each message (ns).
+    t0_ns, t1_ns : int
+        The measured window, in receive time (ns).
+    rate_hz : int
+        Nominal rate: the stamps should lie on its grid.
+
+    Returns
+    -------
+    dict
+        ``window_s``, ``received``, ``recv_rate``, ``unique``, ``duplicates``, ``stamp_rate``,
+        ``expected``, ``lost``, ``off_grid``, ``delay_p50``/``_p99``/``_max`` and
+        ``delay_over_1ms`` (us), ``bin_p50_min``/``_max`` (median delay of each second),
+        ``max_gap_ms``, and ``unique_stamps`` (the array).
+
+    """
+    window_s = (t1_ns - t0_ns) / 1e9
+    sel = (rows[:, 1] >= t0_ns) & (rows[:, 1] < t1_ns)
+    stamps, recv = rows[sel, 0], rows[sel, 1]
+    if len(stamps) < 2:
+        raise RuntimeError('fewer than 2 messages received in the window')
+    unique = np.unique(stamps)
+    span_ns = int(unique[-1] - unique[0])
+    period_ns = 1_000_000_000 // rate_hz
+    expected = int(round(span_ns / period_ns)) + 1
+    delay_us = (recv - stamps) / 1e3
+    gaps_ms = np.diff(np.sort(recv)) / 1e6
+    bins = (recv - t0_ns) // 1_000_000_000
+    bin_p50 = [float(np.median(delay_us[bins == b])) for b in np.unique(bins)]
+    return {
+        'window_s': window_s,
+        'received': int(len(stamps)),
+        'recv_rate': len(stamps) / window_s,
+        'unique': int(len(unique)),
+        'duplicates': int(len(stamps) - len(unique)),
+        'stamp_rate': (len(unique) - 1) / (span_ns / 1e9),
+        'expected': expected,
+        'lost': expected - len(unique),
+        'off_grid': int(np.count_nonzero((unique - unique[0]) % period_ns)),
+        'delay_p50': float(np.percentile(delay_us, 50)),
+        'delay_p99': float(np.percentile(delay_us, 99)),
+        'delay_max': float(np.max(delay_us)),
+        'delay_over_1ms': int(np.count_nonzero(delay_us > 1000.0)),
+        'bin_p50_min': min(bin_p50),
+        'bin_p50_max': max(bin_p50),
+        'max_gap_ms': float(np.max(gaps_ms)) if len(gaps_ms) else float('nan'),
+        'unique_stamps': unique,
+    }
+
+
+def diag_metrics(diag, keys, t0_ns, t1_ns, target_p99_us):
+    """
+    Summarise the node's ``/diagnostics`` lateness values received in a window.
+
+    Parameters
+    ----------
+    diag : numpy.ndarray, shape (n, 1 + len(keys))
+        Receive time (s) and the values of ``keys`` of each diagnostics message.
+    keys : sequence of str
+        The value names, in column order; must include the ``tick_lateness_*_us`` ones,
+        ``clock_reanchors`` and ``loop_errors``.
+    t0_ns, t1_ns : int
+        The measured window (ns).
+    target_p99_us : float
+        The p99 target, for the count of messages above it.
+
+    Returns
+    -------
+    (dict, dict or None)
+        The metrics (``diag_n``, ``late_p50``, ``late_p99``, ``late_p99_worst``,
+        ``late_p99_over``, ``late_max``, ``reanchors``, ``loop_errors``; NaN or None without
+        diagnostics) and the columns in the window by key (None without diagnostics).
+
+    """
+    d = diag[(diag[:, 0] >= t0_ns / 1e9) & (diag[:, 0] < t1_ns / 1e9)] if len(diag) else diag
+    m = {'diag_n': int(len(d))}
+    if not len(d):
+        nan = float('nan')
+        m.update(late_p50=nan, late_p99=nan, late_p99_worst=nan, late_max=nan,
+                 late_p99_over=None, reanchors=None, loop_errors=None)
+        return m, None
+    col = {k: d[:, 1 + i] for i, k in enumerate(keys)}
+    col['_time'] = d[:, 0]
+    m.update(
+        late_p50=float(np.median(col['tick_lateness_p50_us'])),
+        late_p99=float(np.median(col['tick_lateness_p99_us'])),
+        late_p99_worst=float(np.max(col['tick_lateness_p99_us'])),
+        late_p99_over=int(np.count_nonzero(col['tick_lateness_p99_us'] > target_p99_us)),
+        late_max=float(np.max(col['tick_lateness_max_us'])),
+        reanchors=int(col['clock_reanchors'][-1]),
+        loop_errors=int(col['loop_errors'][-1]))
+    return m, col

@@ -52,7 +52,7 @@ import tempfile
 import time
 
 import bench_common
-from bench_common import child_env, cpu_seconds, fmt, tail
+from bench_common import child_env, cpu_seconds, diag_metrics, fmt, stream_metrics, tail
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
@@ -334,65 +334,17 @@ def analyse(raw, rate_hz):
         node-side lateness values are NaN when no diagnostics were received (baseline).
 
     """
-    ref, diag = raw['ref'], raw['diag']
-    t0_ns, t1_ns = raw['t0_ns'], raw['t1_ns']
-    window_s = (t1_ns - t0_ns) / 1e9
-    sel = (ref[:, 1] >= t0_ns) & (ref[:, 1] < t1_ns)
-    stamps, recv = ref[sel, 0], ref[sel, 1]
-    if len(stamps) < 2:
-        raise RuntimeError('fewer than 2 messages received in the window')
-    unique = np.unique(stamps)
-    span_ns = int(unique[-1] - unique[0])
-    period_ns = 1_000_000_000 // rate_hz
-    expected = int(round(span_ns / period_ns)) + 1
-    off_grid = int(np.count_nonzero((unique - unique[0]) % period_ns))
-    delay_us = (recv - stamps) / 1e3
-    gaps_ms = np.diff(np.sort(recv)) / 1e6
-    bins = (recv - t0_ns) // 1_000_000_000
-    bin_p50 = [float(np.median(delay_us[bins == b])) for b in np.unique(bins)]
-    m = {
-        'window_s': window_s,
-        'received': int(len(stamps)),
-        'recv_rate': len(stamps) / window_s,
-        'unique': int(len(unique)),
-        'duplicates': int(len(stamps) - len(unique)),
-        'stamp_rate': (len(unique) - 1) / (span_ns / 1e9),
-        'expected': expected,
-        'lost': expected - len(unique),
-        'not_published': None,
-        'off_grid': off_grid,
-        'delay_p50': float(np.percentile(delay_us, 50)),
-        'delay_p99': float(np.percentile(delay_us, 99)),
-        'delay_max': float(np.max(delay_us)),
-        'delay_over_1ms': int(np.count_nonzero(delay_us > 1000.0)),
-        'bin_p50_min': min(bin_p50),
-        'bin_p50_max': max(bin_p50),
-        'max_gap_ms': float(np.max(gaps_ms)) if len(gaps_ms) else float('nan'),
-        'cpu': raw['cpu'],
-        'sub_cpu': raw['sub_cpu'],
-    }
+    m = stream_metrics(raw['ref'], raw['t0_ns'], raw['t1_ns'], rate_hz)
+    unique = m.pop('unique_stamps')
+    m.update(cpu=raw['cpu'], sub_cpu=raw['sub_cpu'], not_published=None)
     if raw['skipped'] is not None:
         sk = raw['skipped']
         m['not_published'] = int(np.count_nonzero((sk > unique[0]) & (sk < unique[-1])))
-    d = diag[(diag[:, 0] >= t0_ns / 1e9) & (diag[:, 0] < t1_ns / 1e9)] if len(diag) else diag
-    m['diag_n'] = int(len(d))
+    dm, col = diag_metrics(raw['diag'], DIAG_KEYS, raw['t0_ns'], raw['t1_ns'], TARGET_P99_US)
+    m.update(dm)
     nan = float('nan')
-    if len(d):
-        col = {k: d[:, 1 + i] for i, k in enumerate(DIAG_KEYS)}
-        m['late_p50'] = float(np.median(col['tick_lateness_p50_us']))
-        m['late_p99'] = float(np.median(col['tick_lateness_p99_us']))
-        m['late_p99_worst'] = float(np.max(col['tick_lateness_p99_us']))
-        m['late_p99_over'] = int(np.count_nonzero(col['tick_lateness_p99_us'] > TARGET_P99_US))
-        m['late_max'] = float(np.max(col['tick_lateness_max_us']))
-        m['diag_rate_med'] = float(np.median(col['achieved_rate_hz']))
-        m['diag_rate_min'] = float(np.min(col['achieved_rate_hz']))
-        m['reanchors'] = int(col['clock_reanchors'][-1])
-        m['loop_errors'] = int(col['loop_errors'][-1])
-    else:
-        for k in ('late_p50', 'late_p99', 'late_p99_worst', 'late_max', 'diag_rate_med',
-                  'diag_rate_min'):
-            m[k] = nan
-        m['late_p99_over'] = m['reanchors'] = m['loop_errors'] = None
+    m['diag_rate_med'] = float(np.median(col['achieved_rate_hz'])) if col else nan
+    m['diag_rate_min'] = float(np.min(col['achieved_rate_hz'])) if col else nan
     return m
 
 

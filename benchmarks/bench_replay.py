@@ -57,7 +57,7 @@ import tempfile
 import time
 
 import bench_common
-from bench_common import child_env, cpu_seconds, fmt, tail
+from bench_common import child_env, cpu_seconds, diag_metrics, fmt, stream_metrics, tail
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
@@ -75,6 +75,7 @@ DAQ_TOPIC = '/daq/joint_states'
 CONTACT_TOPIC = '/daq/heel_contact'
 DAQ_HARDWARE_ID = '/daq'      # hardware_id of the daq node's diagnostics status
 DAQ_RATE_HZ = 1000
+TARGET_P99_US = 200.0  # the generator's lateness target, for comparison
 BENCH_TOPIC = '/bench/joint_states'
 JOINT_NAMES = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 DEPTH = 1000              # reliable, keep last: the subscriber's and the publisher's history
@@ -378,57 +379,18 @@ def analyse_daq(raw):
         the node-side values are NaN when no diagnostics were received.
 
     """
-    joint, diag = raw['joint'], raw['diag']
     t0_ns, t1_ns = raw['t0_ns'], raw['t1_ns']
-    window_s = (t1_ns - t0_ns) / 1e9
-    sel = (joint[:, 1] >= t0_ns) & (joint[:, 1] < t1_ns)
-    stamps, recv = joint[sel, 0], joint[sel, 1]
-    if len(stamps) < 2:
-        raise RuntimeError('fewer than 2 DAQ messages received in the window')
-    unique = np.unique(stamps)
-    span_ns = int(unique[-1] - unique[0])
-    period_ns = 1_000_000_000 // DAQ_RATE_HZ
-    expected = int(round(span_ns / period_ns)) + 1
-    delay_us = (recv - stamps) / 1e3
+    m = stream_metrics(raw['joint'], t0_ns, t1_ns, DAQ_RATE_HZ)
+    m.pop('unique_stamps')
     contact = raw['contact']
     n_contact = int(np.count_nonzero((contact >= t0_ns) & (contact < t1_ns)))
-    m = {
-        'window_s': window_s,
-        'received': int(len(stamps)),
-        'recv_rate': len(stamps) / window_s,
-        'stamp_rate': (len(unique) - 1) / (span_ns / 1e9),
-        'unique': int(len(unique)),
-        'expected': expected,
-        'lost': expected - len(unique),
-        'duplicates': int(len(stamps) - len(unique)),
-        'off_grid': int(np.count_nonzero((unique - unique[0]) % period_ns)),
-        'contact_rate': n_contact / window_s,
-        'delay_p50': float(np.percentile(delay_us, 50)),
-        'delay_p99': float(np.percentile(delay_us, 99)),
-        'delay_max': float(np.max(delay_us)),
-        'delay_over_1ms': int(np.count_nonzero(delay_us > 1000.0)),
-        'max_gap_ms': float(np.max(np.diff(np.sort(recv))) / 1e6),
-        'cpu': raw['cpu'],
-        'sub_cpu': raw['sub_cpu'],
-    }
-    d = diag[(diag[:, 0] >= t0_ns / 1e9) & (diag[:, 0] < t1_ns / 1e9)] if len(diag) else diag
-    m['diag_n'] = int(len(d))
-    nan = float('nan')
-    if len(d):
-        col = {k: d[:, 1 + i] for i, k in enumerate(DIAG_KEYS)}
-        m['late_p50'] = float(np.median(col['tick_lateness_p50_us']))
-        m['late_p99'] = float(np.median(col['tick_lateness_p99_us']))
-        m['late_p99_worst'] = float(np.max(col['tick_lateness_p99_us']))
-        m['late_max'] = float(np.max(col['tick_lateness_max_us']))
-        m['reanchors'] = int(col['clock_reanchors'][-1])
-        m['loop_errors'] = int(col['loop_errors'][-1])
-        span_diag = d[-1, 0] - d[0, 0]
+    m.update(contact_rate=n_contact / m['window_s'], cpu=raw['cpu'], sub_cpu=raw['sub_cpu'])
+    dm, col = diag_metrics(raw['diag'], DIAG_KEYS, t0_ns, t1_ns, TARGET_P99_US)
+    m.update(dm)
+    m['published_rate'] = float('nan')
+    if col is not None and col['_time'][-1] > col['_time'][0]:
         m['published_rate'] = ((col['samples_published'][-1] - col['samples_published'][0])
-                               / span_diag if span_diag > 0 else nan)
-    else:
-        for k in ('late_p50', 'late_p99', 'late_p99_worst', 'late_max', 'published_rate'):
-            m[k] = nan
-        m['reanchors'] = m['loop_errors'] = None
+                               / (col['_time'][-1] - col['_time'][0]))
     return m
 
 
