@@ -30,9 +30,9 @@ from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS, Limits,
                                   Reference)
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
+from cocpg_ros.ros_params import descriptor as _descriptor
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -66,16 +66,6 @@ DOUBLE_ARRAYS = {
 
 class ConfigError(ValueError):
     """A parameter value the node cannot start with; the message names it."""
-
-
-def _descriptor(description, read_only=False, lo=None, hi=None, integer=False):
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if lo is not None:
-        if integer:
-            d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
-    return d
 
 
 def _as_doubles(param: Parameter) -> Parameter:

@@ -22,9 +22,9 @@ import threading
 
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.gait_io import CONTACT_TOPIC, GaitDataError, JOINT_TOPIC, JOINTS, read_bag
+from cocpg_ros.ros_params import descriptor as _d
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -78,17 +78,6 @@ class SensorChain:
         v = np.clip(v, self.vmin, self.vmax)
         code = np.round((v - self.vmin) / self.lsb)
         return (self.vmin + code * self.lsb - self.offset) / self.gain
-
-
-def _d(description, lo=None, hi=None, integer=False, read_only=False):
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if lo is not None:
-        if integer:
-            d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
-        else:
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                         to_value=float(hi), step=0.0)]
-    return d
 
 
 class DaqNode(Node):
