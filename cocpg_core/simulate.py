@@ -7,6 +7,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from .generator import check_state, Generator
+from .model import joint_angles
 from .params import CocpgParams
 
 
@@ -78,7 +79,6 @@ def simulate(params: CocpgParams, duration: float, rate_hz: float,
             gen.step()
         if report and (i + 1) % report == 0:
             print(f'simulated {t[i]:.1f} of {duration:g} s', file=sys.stderr, flush=True)
-    from .model import joint_angles
     angles = joint_angles(states.T, params).T
     return Simulation(params=params, t=t, states=states, angles=angles,
                       guard_events=gen.guard_events, faults=gen.faults)

@@ -119,6 +119,18 @@ def test_rk4_error_falls_as_dt_to_the_fourth():
 
 # --- The guard: finite from anywhere in the box -----------------------------------------------
 
+def test_inlined_stiffness_bound_equals_the_models():
+    # integrate.make_rk4_step inlines model.stiffness_bound for speed; they must agree.
+    from cocpg_core.model import stiffness_bound
+    rng = np.random.default_rng(8)
+    for corner in SHAPE_CORNERS[::7] + [DEFAULT.as_dict()]:
+        shape = DEFAULT.replace(**{k: v for k, v in corner.items()
+                                   if k in ('a', 'b', 'c', 'gamma', 'sigma', 'k')}).shape
+        bound = make_rk4_step(shape).bound
+        for y in rng.uniform(-50.0, 50.0, size=(20, 4)):
+            assert_allclose(bound(*y), stiffness_bound(y, shape), rtol=1e-12)
+
+
 def test_plain_rk4_blows_up_from_the_papers_initial_conditions():
     # The reason for the guard (MODEL-NOTES.md): plain RK4 at 1 kHz diverges there.
     fun = lambda y: rhs(0.0, y, DEFAULT)  # noqa: E731
