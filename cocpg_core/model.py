@@ -121,22 +121,25 @@ def joint_angles(y, params: CocpgParams):
     y : array_like, shape (4,) or (4, n)
         States in model coordinates.
     params : CocpgParams
-        Supplies d11, d22, p1, p3 and theta.
+        Supplies d11, d22, p1, p3, theta and the per-leg trims (gains ``g``, offsets ``o``).
 
     Returns
     -------
     numpy.ndarray, shape (4,) or (4, n)
         ``(right_hip, left_hip, right_knee, left_knee)`` in degrees, flexion positive:
-        ``hip = x1 / d11 + p1`` and
-        ``knee = (0.05 * (x2 / d22 - 0.8 * x1 / d11) + theta)^2 + p3``.
+        ``hip = g_hip * x1 / d11 + p1 + o_hip`` and
+        ``knee = g_knee * (0.05 * (x2 / d22 - 0.8 * x1 / d11) + theta)^2 + p3 + o_knee``
+        (x3, x4 for the left leg).  With the default trims (g = 1, o = 0) this is the
+        paper's symmetric map.
 
     """
     y = np.asarray(y, dtype=float)
+    g, o = params.gains, params.offsets
     h_r = y[0] / params.d11
     h_l = y[2] / params.d11
     k_r = (KNEE_GAIN * (y[1] / params.d22 - KNEE_HIP_MIX * h_r) + params.theta) ** 2
     k_l = (KNEE_GAIN * (y[3] / params.d22 - KNEE_HIP_MIX * h_l) + params.theta) ** 2
-    return np.array([h_r + params.p1, h_l + params.p1, k_r + params.p3, k_l + params.p3])
+    return np.array([g[0] * h_r + o[0], g[1] * h_l + o[1], g[2] * k_r + o[2], g[3] * k_l + o[3]])
 
 
 def joint_velocities(y, dydt, params: CocpgParams):
@@ -147,9 +150,10 @@ def joint_velocities(y, dydt, params: CocpgParams):
     """
     y = np.asarray(y, dtype=float)
     dydt = np.asarray(dydt, dtype=float)
+    g = params.gains
     out = []
     for i, j in ((0, 1), (2, 3)):
         inner = KNEE_GAIN * (y[j] / params.d22 - KNEE_HIP_MIX * y[i] / params.d11) + params.theta
         d_inner = KNEE_GAIN * (dydt[j] / params.d22 - KNEE_HIP_MIX * dydt[i] / params.d11)
         out.append((dydt[i] / params.d11, 2.0 * inner * d_inner))
-    return np.array([out[0][0], out[1][0], out[0][1], out[1][1]])
+    return np.array([g[0] * out[0][0], g[1] * out[1][0], g[2] * out[0][1], g[3] * out[1][1]])

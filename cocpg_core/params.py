@@ -55,13 +55,27 @@ PARAM_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('k', 0.64, 0.3, 1.5, '1',
               'gain of the oscillator field (Eq. 23); with omega fixing the period it sets the '
               'effective convergence k*gamma and the relative coupling sigma/k'),
-)
+) + tuple(
+    # Per-leg trims of the output map, for wearers whose legs differ (after a stroke, with a
+    # prosthesis, or through sensor offsets).  The identity by default: the paper's model.
+    ParamSpec(f'{side}_{joint}_{kind}', default, low, high, unit,
+              f'{side} {joint}: {text}')
+    for kind, default, low, high, unit, text in (
+        ('gain', 1.0, 0.5, 2.0, '1', 'amplitude factor on top of the shared scale '
+         '(hip: x / d11; knee: the square of Eq. 27)'),
+        ('offset', 0.0, -20.0, 20.0, 'deg', 'offset added to the shared one (p1 or p3)'))
+    for joint in ('hip', 'knee') for side in ('right', 'left'))
 
 SPECS: Dict[str, ParamSpec] = {s.name: s for s in PARAM_SPECS}
 
 # Parameters that change the shape of the limit cycle and so its period in model time; the
 # others (omega, d11, d22, p1, p3, theta) only rescale time or map the state to angles.
 SHAPE_NAMES: Tuple[str, ...] = ('a', 'b', 'c', 'gamma', 'sigma', 'k')
+# Per-leg trims, order right_hip, left_hip, right_knee, left_knee (as the joints).
+GAIN_NAMES: Tuple[str, ...] = ('right_hip_gain', 'left_hip_gain', 'right_knee_gain',
+                               'left_knee_gain')
+OFFSET_NAMES: Tuple[str, ...] = ('right_hip_offset', 'left_hip_offset', 'right_knee_offset',
+                                 'left_knee_offset')
 
 
 def check_value(name: str, value) -> float:
@@ -112,6 +126,14 @@ class CocpgParams:
     sigma: float = SPECS['sigma'].default
     theta: float = SPECS['theta'].default
     k: float = SPECS['k'].default
+    right_hip_gain: float = 1.0
+    left_hip_gain: float = 1.0
+    right_knee_gain: float = 1.0
+    left_knee_gain: float = 1.0
+    right_hip_offset: float = 0.0
+    left_hip_offset: float = 0.0
+    right_knee_offset: float = 0.0
+    left_knee_offset: float = 0.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -127,6 +149,17 @@ class CocpgParams:
     def as_dict(self) -> Dict[str, float]:
         """Return the parameters as a plain ``{name: value}`` dict."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @property
+    def gains(self) -> Tuple[float, ...]:
+        """Return the per-joint amplitude factors (``GAIN_NAMES`` order)."""
+        return tuple(getattr(self, n) for n in GAIN_NAMES)
+
+    @property
+    def offsets(self) -> Tuple[float, ...]:
+        """Return the per-joint offsets in deg, shared plus trim: p1 + hip, p3 + knee."""
+        shared = (self.p1, self.p1, self.p3, self.p3)
+        return tuple(s + getattr(self, n) for s, n in zip(shared, OFFSET_NAMES))
 
     @property
     def shape(self) -> Tuple[float, ...]:

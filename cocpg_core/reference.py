@@ -10,7 +10,8 @@ deterministic and testable offline.  One :meth:`Reference.tick` per sample:
    enable or disable) adds a new source and cross-fades to it over ``transition_time`` with
    a C2 smootherstep, while the old sources keep running.  So no transition jumps.
 2. Ramps.  omega ramps linearly (the phase stays continuous: only the speed along the cycle
-   changes); the output map (d11, d22, p1, p3, theta) ramps with the smootherstep.
+   changes); the output map (d11, d22, p1, p3, theta and the per-leg gains and offsets)
+   ramps with the smootherstep.
 3. Limits.  Per joint: position limits, then a velocity and an acceleration bound.  A
    sample that is not finite is never passed on: the last safe output is held and the
    reference reports a fault.
@@ -22,10 +23,10 @@ from typing import List, Optional, Sequence, Tuple
 
 from .generator import Generator
 from .model import KNEE_GAIN, KNEE_HIP_MIX
-from .params import CocpgParams
+from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES
 
 JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
-MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta')
+MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta') + GAIN_NAMES + OFFSET_NAMES
 DEG = math.pi / 180.0
 
 
@@ -302,7 +303,10 @@ class Reference:
         h_r, h_l = x1 / d11, x3 / d11
         k_r = KNEE_GAIN * (x2 / d22 - KNEE_HIP_MIX * h_r) + theta
         k_l = KNEE_GAIN * (x4 / d22 - KNEE_HIP_MIX * h_l) + theta
-        return (h_r + p1, h_l + p1, k_r * k_r + p3, k_l * k_l + p3)
+        return (m['right_hip_gain'] * h_r + p1 + m['right_hip_offset'],
+                m['left_hip_gain'] * h_l + p1 + m['left_hip_offset'],
+                m['right_knee_gain'] * k_r * k_r + p3 + m['right_knee_offset'],
+                m['left_knee_gain'] * k_l * k_l + p3 + m['left_knee_offset'])
 
     def tick(self) -> Tuple[List[float], List[float]]:
         """

@@ -23,6 +23,18 @@ class ParamsFileError(ValueError):
     """A params file that cannot be used; the message names the file and the problem."""
 
 
+def flatten(section: dict, prefix: str = '') -> Dict[str, object]:
+    """Return nested mappings as ROS does: ``{'sync': {'enabled': x}}`` -> ``sync.enabled``."""
+    out = {}
+    for key, value in section.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, dict):
+            out.update(flatten(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
 def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, float]:
     """
     Return the model parameters set in the params file at ``path`` for ``node_name``.
@@ -55,7 +67,7 @@ def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, fl
         if not isinstance(section, dict) or not isinstance(
                 section.get('ros__parameters'), dict):
             raise ParamsFileError(f'{path}: section {key!r} has no "ros__parameters" mapping')
-        merged.update(section['ros__parameters'])
+        merged.update(flatten(section['ros__parameters']))
         found = True
     if not found:
         raise ParamsFileError(f'{path}: no section for node {node_name!r} '

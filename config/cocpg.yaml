@@ -16,6 +16,16 @@ cocpg:
     sigma: -2.0     # hip coupling (negative: left and right hips in anti-phase)
     theta: 2.4      # knee map constant (Eq. 26)
     k: 0.64         # oscillator gain (Eq. 23)
+    # Per-leg trims for asymmetric wearers (cocpg fit sets them where the data asks for it):
+    # hip = gain * x / d11 + p1 + offset, knee = gain * (Eq. 27 square) + p3 + offset.
+    right_hip_gain: 1.0       # amplitude factor (0.5..2)
+    left_hip_gain: 1.0
+    right_knee_gain: 1.0
+    left_knee_gain: 1.0
+    right_hip_offset: 0.0     # deg (-20..20), added to p1
+    left_hip_offset: 0.0
+    right_knee_offset: 0.0    # deg (-20..20), added to p3
+    left_knee_offset: 0.0
 
     # Node parameters (docs/NODE.md).
     rate_hz: 1000              # samples per second (read-only, 100..2000)
