@@ -19,12 +19,11 @@ PHASE_POINTS = 100
 JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 
 
-def mean_stride(t, angles) -> Tuple[np.ndarray, int]:
+def stride_starts(t, angles) -> np.ndarray:
     """
-    Return the mean stride of ``angles`` (n, 4; deg) over phase, and the strides used.
+    Return the times (s) of the right hip's maxima (column 0): gait phase 0 of each stride.
 
-    Strides run from one maximum of the right hip (column 0) to the next, found within the
-    strides of :func:`cocpg_core.analysis.upward_crossings`.
+    One maximum within each stride of :func:`cocpg_core.analysis.upward_crossings`.
     """
     t = np.asarray(t, float)
     angles = np.asarray(angles, float)
@@ -33,14 +32,32 @@ def mean_stride(t, angles) -> Tuple[np.ndarray, int]:
     for t0, t1 in zip(up[:-1], up[1:]):
         m = (t >= t0) & (t < t1)
         peaks.append(t[m][np.argmax(angles[m, 0])])
+    return np.array(peaks)
+
+
+def strides(t, angles, points: int = PHASE_POINTS) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Return every stride resampled over phase, (m, points, 4) deg, and its start time (m,).
+
+    Strides run from one maximum of the right hip to the next (:func:`stride_starts`).
+    """
+    t = np.asarray(t, float)
+    angles = np.asarray(angles, float)
+    peaks = stride_starts(t, angles)
     if len(peaks) < 2:
         raise ValueError(f'need at least 2 strides, found {max(len(peaks) - 1, 0)}')
-    phase = np.arange(PHASE_POINTS) / PHASE_POINTS
-    strides = []
+    phase = np.arange(points) / points
+    out = []
     for p0, p1 in zip(peaks[:-1], peaks[1:]):
         tt = p0 + phase * (p1 - p0)
-        strides.append(np.column_stack([np.interp(tt, t, angles[:, j]) for j in range(4)]))
-    return np.mean(strides, axis=0), len(strides)
+        out.append(np.column_stack([np.interp(tt, t, angles[:, j]) for j in range(4)]))
+    return np.array(out), peaks[:-1]
+
+
+def mean_stride(t, angles) -> Tuple[np.ndarray, int]:
+    """Return the mean stride of ``angles`` (n, 4; deg) over phase, and the strides used."""
+    s, _ = strides(t, angles)
+    return s.mean(axis=0), len(s)
 
 
 @dataclass(frozen=True)

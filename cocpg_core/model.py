@@ -133,12 +133,23 @@ def joint_angles(y, params: CocpgParams):
         paper's symmetric map.
 
     """
+    return map_angles(y, params.d11, params.d22, params.theta, params.gains, params.offsets)
+
+
+def map_angles(y, d11, d22, theta, gains=(1.0,) * 4, offsets=(0.0,) * 4):
+    """
+    Return the output map of :func:`joint_angles` with its constants given one by one.
+
+    ``offsets`` are the full per-joint offsets (p1 or p3 plus the trim).  Also used for the
+    Rayleigh baseline (:mod:`cocpg_core.rayleigh`), whose scales lie outside the COCPG's
+    parameter ranges.
+    """
     y = np.asarray(y, dtype=float)
-    g, o = params.gains, params.offsets
-    h_r = y[0] / params.d11
-    h_l = y[2] / params.d11
-    k_r = (KNEE_GAIN * (y[1] / params.d22 - KNEE_HIP_MIX * h_r) + params.theta) ** 2
-    k_l = (KNEE_GAIN * (y[3] / params.d22 - KNEE_HIP_MIX * h_l) + params.theta) ** 2
+    g, o = gains, offsets
+    h_r = y[0] / d11
+    h_l = y[2] / d11
+    k_r = (KNEE_GAIN * (y[1] / d22 - KNEE_HIP_MIX * h_r) + theta) ** 2
+    k_l = (KNEE_GAIN * (y[3] / d22 - KNEE_HIP_MIX * h_l) + theta) ** 2
     return np.array([g[0] * h_r + o[0], g[1] * h_l + o[1], g[2] * k_r + o[2], g[3] * k_l + o[3]])
 
 

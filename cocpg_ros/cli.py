@@ -1,5 +1,5 @@
 """
-The ``cocpg`` command line: ``cocpg simulate ...`` (more subcommands to come).
+The ``cocpg`` command line: simulate, bag-from-csv, record, evaluate, fit, reproduce.
 
 Errors in the arguments print one line on stderr and exit with status 2.
 """
@@ -18,7 +18,8 @@ JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 CSV_HEADER = ('time',) + JOINTS + ('x1', 'x2', 'x3', 'x4')
 # Options whose value may begin with '-' (a negative number): argparse would otherwise
 # take "-14,152,10,90" for an option.  "--opt -14,..." is rewritten to "--opt=-14,...".
-_VALUE_OPTIONS = ('--initial-state', '--perturb', '--set', '--duration', '--rate')
+_VALUE_OPTIONS = ('--initial-state', '--perturb', '--set', '--duration', '--rate',
+                  '--knee-weight')
 _NUMBERISH = re.compile(r'^-[0-9.]')
 
 
@@ -137,7 +138,124 @@ def _parser() -> argparse.ArgumentParser:
                      help='topics (default: /cocpg/reference /cocpg/phase /daq/joint_states)')
     rec.add_argument('--duration', type=float, default=0.0, metavar='S',
                      help='stop by itself after S seconds (default: run until stopped)')
+    evl = sub.add_parser(
+        'evaluate', help='compare the generator (and the Rayleigh baseline) with measured gait '
+        'in a bag', description='Per joint: RMS and maximum error (deg) after alignment per '
+        'stride and by one lag for the whole run, hip forward share, left/right phase '
+        'difference, stride frequency and strides used, for the reference and the Rayleigh '
+        'baseline (ROCPG) fitted to the measured gait by the same procedure as the COCPG. '
+        'If the bag has no reference topic, the COCPG is fitted to the measured gait (or '
+        'taken from --params-file).')
+    evl.add_argument('bag', metavar='BAG', help='rosbag2 folder (e.g. made by cocpg record)')
+    evl.add_argument('--reference', default='/cocpg/reference', metavar='TOPIC',
+                     help='JointState topic of the reference (default /cocpg/reference)')
+    evl.add_argument('--measured', default='/daq/joint_states', metavar='TOPIC',
+                     help='JointState topic of the measured gait (default /daq/joint_states)')
+    evl.add_argument('--params-file', metavar='FILE', help='evaluate the COCPG of this params '
+                     'file instead of the recorded reference')
+    evl.add_argument('--no-baseline', action='store_true', help='skip the Rayleigh baseline')
+    evl.add_argument('--json', metavar='OUT.json', help='also write the numbers as JSON')
+    evl.add_argument('--plot', metavar='OUT.png', help='also write the figure (phase plane, '
+                     'trajectories, error: the paper\'s Figures 11-13)')
+    fit = sub.add_parser(
+        'fit', help="fit the generator's parameters to a recording and write a params file",
+        description='Identify omega, d11, d22, p1, p3, theta, the shape (a, b, c) and the '
+        'coupling (sigma, k) and, where the data asks for them, per-leg gains and offsets '
+        'from a recording of both hips and knees; write a ROS params file for cocpg_node '
+        'and cocpg simulate, and print the fit quality.')
+    fit.add_argument('bag', metavar='BAG', help='rosbag2 folder with JointState')
+    fit.add_argument('-o', '--output', required=True, metavar='params.yaml',
+                     help='params file to write (an existing one is refused without --force)')
+    fit.add_argument('--measured', default='/daq/joint_states', metavar='TOPIC',
+                     help='JointState topic to fit (default /daq/joint_states)')
+    fit.add_argument('--knee-weight', type=float, default=0.0, metavar='W',
+                     help='weight of the knees against the hips in choosing the shape '
+                     '(default 0: the hips choose it, the knee map is fitted after)')
+    fit.add_argument('--force', action='store_true', help='overwrite an existing output')
+    rep = sub.add_parser(
+        'reproduce', help="re-run the paper's experiments: figures and a markdown table",
+        description='Sections 3.1 (time ratio against b, pulse of 45, initial conditions, '
+        'convergence against gamma), 3.2 (omega, D, P sweeps) and 4 (COCPG against the '
+        'Rayleigh CPG on the shipped recordings): PNG figures, results.md and results.json.')
+    rep.add_argument('outdir', metavar='OUTDIR', help='folder to write (created if needed)')
+    rep.add_argument('--bags', nargs='*', metavar='BAG', help='recordings for Section 4 '
+                     '(default: the shipped bags)')
     return top
+
+
+def _evaluate(args) -> int:
+    from cocpg_ros import evaluation
+    from cocpg_ros.gait_io import GaitDataError
+    from cocpg_ros.params_file import ParamsFileError
+    for out in (args.json, args.plot):
+        if out and not os.path.isdir(os.path.dirname(os.path.abspath(out))):
+            raise UsageError(f'{out}: its folder does not exist')
+    try:
+        result = evaluation.run_evaluate(args.bag, args.reference, args.measured,
+                                         args.params_file, not args.no_baseline)
+    except (GaitDataError, ParamsFileError, ValueError) as e:
+        raise UsageError(str(e)) from None
+    print(evaluation.format_table(result))
+    if args.json:
+        evaluation.write_json(result, args.json)
+        print(f'wrote {args.json}')
+    if args.plot:
+        evaluation.plot_evaluation(result, args.plot)
+        print(f'wrote {args.plot}')
+    return 0
+
+
+def _fit(args) -> int:
+    from cocpg_core.fit import fit_cocpg
+    from cocpg_ros import evaluation
+    from cocpg_ros.gait_io import GaitDataError
+    if os.path.exists(args.output) and not args.force:
+        raise UsageError(f'{args.output} exists already; choose another name or add --force')
+    if not os.path.isdir(os.path.dirname(os.path.abspath(args.output))):
+        raise UsageError(f'{args.output}: its folder does not exist')
+    if not (args.knee_weight >= 0.0 and args.knee_weight < float('inf')):
+        raise UsageError(f'--knee-weight must be a finite number >= 0, got {args.knee_weight}')
+    try:
+        t, meas = evaluation.read_measured(args.bag, args.measured)
+        model = fit_cocpg(t, meas, knee_weight=args.knee_weight,
+                          progress=lambda m: print(m, file=sys.stderr, flush=True))
+        quality = evaluation.fit_quality(model, t, meas)
+    except (GaitDataError, ValueError) as e:
+        raise UsageError(str(e)) from None
+    legs = {(False, False): 'legs share the map',
+            (True, False): 'per-leg hip gain and offset', (False, True): 'per-leg knee gain '
+            'and offset', (True, True): 'per-leg hip and knee gains and offsets'}
+    comment = (f'from {os.path.normpath(args.bag)} {args.measured}: {len(t)} samples, '
+               f'{model.strides} strides; {legs[model.map.asymmetric]}\n'
+               'per-stride RMS (deg) ' + ', '.join(
+                   f'{j} {v:.2f}' for j, v in quality['per_stride']['rms'].items()))
+    evaluation.write_params_file(model.params, args.output, comment)
+    p = model.params
+    print(f'fitted in {model.seconds:.1f} s ({model.evaluations} candidate shapes): omega '
+          f'{p.omega:.4f} Hz, a {p.a:.3f}, b {p.b:.3f}, c {p.c:.3f}, sigma {p.sigma:.3f}, '
+          f'k {p.k:.3f}, d11 {p.d11:.4f}, d22 {p.d22:.4f}, p1 {p.p1:.2f} deg, p3 {p.p3:.2f} '
+          f'deg, theta {p.theta:.3f}; {legs[model.map.asymmetric]}')
+    print(f'{"fit quality (deg)":22s}' + ''.join(f'{j:>12s}' for j in JOINTS))
+    for align in ('per_stride', 'single_lag', 'mean_stride'):
+        for stat in ('rms', 'max_abs'):
+            vals = quality[align][stat]
+            tag = f'{align.replace("_", " ")} {"RMS" if stat == "rms" else "max"}'
+            print(f'{tag:22s}' + ''.join(f'{vals[j]:12.2f}' for j in JOINTS))
+    fs_m, fs_r = quality['measured']['forward_share'], quality['reference']['forward_share']
+    print(f'forward share (right hip): measured {100 * fs_m["right_hip"]:.1f} %, fitted '
+          f'{100 * fs_r["right_hip"]:.1f} %; stride frequency measured '
+          f'{quality["measured"]["stride_frequency_hz"]:.4f} Hz, fitted '
+          f'{quality["reference"]["stride_frequency_hz"]:.4f} Hz')
+    print(f'wrote {args.output}')
+    return 0
+
+
+def _reproduce(args) -> int:
+    from cocpg_ros.reproduce import reproduce
+    try:
+        return reproduce(args.outdir, args.bags)
+    except OSError as e:
+        raise UsageError(f'{args.outdir}: {e.strerror}') from None
 
 
 def _simulate(args) -> int:
@@ -250,7 +368,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if args.command is None:
             parser.print_help()
             return 2
-        commands = {'simulate': _simulate, 'bag-from-csv': _bag_from_csv, 'record': _record}
+        commands = {'simulate': _simulate, 'bag-from-csv': _bag_from_csv, 'record': _record,
+                    'evaluate': _evaluate, 'fit': _fit, 'reproduce': _reproduce}
         return commands[args.command](args)
     except UsageError as e:
         print(f'error: {e}', file=sys.stderr)

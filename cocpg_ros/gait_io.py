@@ -40,7 +40,7 @@ class GaitRecording:
     Attributes
     ----------
     t : numpy.ndarray, shape (n,)
-        Sample times (s), strictly increasing, starting at 0.
+        Sample times (s), strictly increasing; from 0 unless read with ``relative=False``.
     angles : numpy.ndarray, shape (n, 4)
         Right hip, left hip, right knee, left knee flexion in degrees (flexion positive).
     contacts : numpy.ndarray of bool, shape (n, 2), or None
@@ -201,12 +201,28 @@ def write_bag(rec: GaitRecording, out_dir: str, joint_names: Sequence[str] = JOI
                 progress(f'wrote {i + 1} of {n} samples')
 
 
-def read_bag(path: str, joint_names: Sequence[str] = JOINTS) -> GaitRecording:
+def bag_topics(path: str) -> dict:
+    """Return ``{topic: message type}`` of a bag; GaitDataError if it cannot be opened."""
+    from rosbags.rosbag2 import Reader
+    if not os.path.isdir(path) or not os.path.exists(os.path.join(path, 'metadata.yaml')):
+        raise GaitDataError(f'{path}: not a rosbag2 folder (no metadata.yaml)')
+    try:
+        with Reader(path) as reader:
+            return {c.topic: c.msgtype for c in reader.connections}
+    except Exception as e:  # noqa: B902 - rosbags raises several types for bad files
+        raise GaitDataError(f'{path}: cannot open the bag: {e}') from None
+
+
+def read_bag(path: str, joint_names: Sequence[str] = JOINTS, topic: str = JOINT_TOPIC,
+             relative: bool = True) -> GaitRecording:
     """
-    Read a bag written by :func:`write_bag` (or any bag with JointState on JOINT_TOPIC).
+    Read a bag written by :func:`write_bag` (or any bag with JointState on ``topic``).
+
+    Times are the messages' header stamps, from 0 at the first one with ``relative``, else
+    as stamped (to compare two topics of one bag on one clock).
 
     Raises GaitDataError naming the bag for: a missing folder, no metadata, a bag that
-    cannot be opened (truncated, corrupt), no or the wrong type on ``JOINT_TOPIC``, no
+    cannot be opened (truncated, corrupt), no or the wrong type on ``topic``, no
     messages, missing joints, non-finite angles or stamps that do not increase.
     """
     from rosbags.rosbag2 import Reader
@@ -221,19 +237,19 @@ def read_bag(path: str, joint_names: Sequence[str] = JOINTS) -> GaitRecording:
     except Exception as e:  # noqa: B902 - rosbags raises several types for bad files
         raise GaitDataError(f'{path}: cannot open the bag: {e}') from None
     try:
-        conns = [c for c in reader.connections if c.topic == JOINT_TOPIC]
+        conns = [c for c in reader.connections if c.topic == topic]
         if not conns:
-            raise GaitDataError(f'{path}: no topic {JOINT_TOPIC}; topics: '
+            raise GaitDataError(f'{path}: no topic {topic}; topics: '
                                 f'{", ".join(sorted(c.topic for c in reader.connections))}')
         if conns[0].msgtype != 'sensor_msgs/msg/JointState':
-            raise GaitDataError(f'{path}: {JOINT_TOPIC} has type {conns[0].msgtype}, '
+            raise GaitDataError(f'{path}: {topic} has type {conns[0].msgtype}, '
                                 'expected sensor_msgs/msg/JointState')
         cconns = [c for c in reader.connections if c.topic == CONTACT_TOPIC]
         t, angles, contacts = [], [], []
         try:
             for conn, _, raw in reader.messages(connections=conns + cconns):
                 msg = ts.deserialize_cdr(raw, conn.msgtype)
-                if conn.topic != JOINT_TOPIC:
+                if conn.topic != topic:
                     contacts.append(np.asarray(msg.data, dtype=bool)[:2])
                     continue
                 names = list(msg.name)
@@ -252,12 +268,12 @@ def read_bag(path: str, joint_names: Sequence[str] = JOINTS) -> GaitRecording:
     finally:
         reader.close()
     if not t:
-        raise GaitDataError(f'{path}: no messages on {JOINT_TOPIC}')
+        raise GaitDataError(f'{path}: no messages on {topic}')
     t = np.array(t)
     c = None
     if contacts and len(contacts) == len(t):
         c = np.array(contacts)
     if not all(math.isfinite(v) for v in t):
         raise GaitDataError(f'{path}: stamps are not finite')
-    return GaitRecording(t=t - t[0], angles=np.array(angles), contacts=c,
+    return GaitRecording(t=t - t[0] if relative else t, angles=np.array(angles), contacts=c,
                          source=os.path.basename(os.path.normpath(path)))

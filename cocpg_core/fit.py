@@ -1,0 +1,394 @@
+"""
+Fit the COCPG, and by the same procedure the Rayleigh baseline, to a wearer's recorded gait.
+
+The procedure (docs/RESULTS.md, "How the fit works"):
+
+1. Target.  The recording (both hips and knees, deg) is cut into strides at the right hip's
+   maximum flexion and averaged over phase (:func:`cocpg_core.compare.mean_stride`): a mean
+   stride of ``PHASE_POINTS`` phases per joint.  omega is the recording's stride frequency.
+2. Shape.  Each candidate shape gives a locked cycle over the same phases
+   (:func:`cocpg_core.batch.locked_cycles`: all candidates of a round in one vectorised
+   integration).  A coarse grid over the shape is scored, then refined by ``ROUNDS`` rounds
+   of a 3-point grid per parameter around the best, at half the spacing each round.
+3. Output map, for each candidate.  Hips: ``hip = x / d11 + p1`` is linear in ``1 / d11``
+   and ``p1``: least squares in closed form.  Knees: ``(0.05 (x2 / d22 - 0.8 hip') + theta)^2
+   + p3`` by nonlinear least squares in ``d22, theta, p3`` (scipy).  A candidate's score is
+   the RMS difference of the hips over all phases (with ``knee_weight`` > 0, the knees'
+   weighted in).  Model and recording are aligned peak on peak (phase 0 = the right hip's
+   maximum flexion, as in every other comparison here); for both models alike.  The hips choose the shape because the cardioid exists for them (the time
+   ratio) and the knee map of Eq. 27, a single square, cannot follow a real knee's stance
+   flexion: scored together, the knees pull the shape away from the hips' (on GaitPrint: hip
+   RMS 2.5-3.1 deg when the hips choose, 5.4-6.6 deg when all four joints do, for knees
+   10.4 instead of 13.9 deg).
+4. Legs.  With the best shape the map is fitted again with per-leg gains and offsets
+   (``right_hip_gain`` ...); they are kept for hips or knees when they lower that pair's RMS
+   by at least ``ASYM_MIN_DEG`` and ``ASYM_MIN_SHARE`` of it, else the legs share the map.
+
+What a steady gait cannot tell: gamma (the pull towards the cycle) changes the locked cycle
+by less than 0.35 deg over its whole range, so it is not fitted and keeps its default; sigma
+and k change it by about 1 deg and are fitted, but loosely (tests/test_fit.py states the
+tolerances).  Every value written is inside the node's ranges, and the result is checked by
+building :class:`~cocpg_core.params.CocpgParams` from it.
+"""
+
+from dataclasses import dataclass, field
+import itertools
+import time
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from . import analysis
+from .batch import locked_cycles
+from .compare import mean_stride, PHASE_POINTS
+from .cycle import locked_cycle
+from .model import KNEE_GAIN, KNEE_HIP_MIX, map_angles
+from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
+from .rayleigh import PAPER as RAYLEIGH_PAPER, rayleigh_cycles
+
+FINE = 10  # a fitted model's cycle is kept at FINE * PHASE_POINTS phases
+ASYM_MIN_DEG = 0.3
+ASYM_MIN_SHARE = 0.1
+ROUNDS = 3
+# Coarse grid of the COCPG shape: the ranges of a, b and c that give walking-like time
+# ratios (|b| beyond 35 saturates, docs/MODEL.md), with sigma and k at their defaults.
+COCPG_GRID = {
+    'a': (3.5, 4.5, 5.5, 6.5),
+    'b': tuple(np.arange(-30.0, 30.1, 5.0)),
+    'c': (-5.5, -4.5, -3.5, -2.5),
+    'sigma': (SPECS['sigma'].default,),
+    'k': (SPECS['k'].default,),
+}
+COCPG_STEP = {'a': 1.0, 'b': 5.0, 'c': 1.0, 'sigma': 1.5, 'k': 0.4}
+# The Rayleigh oscillator's one shape parameter is mu = d l / k; d is searched with l and k
+# at the paper's values (d = 0.14 is the paper's own; larger d makes a relaxation wave).
+RAYLEIGH_GRID = {'d': (0.14, 1.0, 5.0, 10.0, 20.0, 40.0, 80.0)}
+RAYLEIGH_STEP = {'d': 5.0}
+RAYLEIGH_BOUNDS = {'d': (0.14, 150.0)}  # below 0.14 the wave is as sinusoidal
+
+
+@dataclass
+class MapFit:
+    """The output map fitted to one cycle, and its RMS per joint (deg)."""
+
+    d11: float
+    d22: float
+    theta: float
+    gains: Tuple[float, float, float, float]
+    offsets: Tuple[float, float, float, float]  # full per-joint offsets (deg)
+    rms: np.ndarray
+    asymmetric: Tuple[bool, bool] = (False, False)  # (hips, knees)
+
+    def angles(self, states) -> np.ndarray:
+        """Return the joint angles (…, 4) in deg of states (…, 4)."""
+        s = np.asarray(states, dtype=float)
+        return map_angles(s.T, self.d11, self.d22, self.theta, self.gains, self.offsets).T
+
+
+@dataclass
+class FitResult:
+    """A fitted model: its parameters, map, cycle over phase and how well it fits."""
+
+    kind: str                       # 'COCPG' or 'ROCPG'
+    omega: float
+    shape: Dict[str, float]
+    map: MapFit
+    cycle: np.ndarray               # (PHASE_POINTS, 4) model states over phase
+    target: np.ndarray              # (PHASE_POINTS, 4) measured mean stride (deg)
+    strides: int
+    evaluations: int
+    seconds: float
+    params: Optional[CocpgParams] = None   # COCPG only
+    history: List[float] = field(default_factory=list)  # best RMS after each round
+
+    @property
+    def rms(self) -> float:
+        """Return the RMS over all joints of the fitted mean stride (deg)."""
+        return float(np.sqrt(np.mean(self.map.rms ** 2)))
+
+    def angles_at(self, phase) -> np.ndarray:
+        """Return the model's joint angles (n, 4) in deg at gait phases ``phase`` (n,)."""
+        p = (np.asarray(phase, dtype=float) % 1.0) * len(self.cycle)
+        n = len(self.cycle)
+        i = np.floor(p).astype(int) % n
+        w = (p - np.floor(p))[:, None]
+        states = (1.0 - w) * self.cycle[i] + w * self.cycle[(i + 1) % n]
+        return self.map.angles(states)
+
+    def stream(self, t, t_phase0: float) -> np.ndarray:
+        """Return the steady gait (n, 4) deg at times ``t``, at phase 0 at ``t_phase0``."""
+        return self.angles_at(self.omega * (np.asarray(t, dtype=float) - t_phase0))
+
+
+def from_params(params: CocpgParams, points: int = 1000) -> FitResult:
+    """Return the COCPG of ``params`` (its locked cycle and map) as a model to evaluate."""
+    lc = locked_cycle(params)
+    cycle = np.array([lc.state_at(i / points) for i in range(points)])
+    m = MapFit(d11=params.d11, d22=params.d22, theta=params.theta, gains=params.gains,
+               offsets=params.offsets, rms=np.full(4, np.nan))
+    shape = {n: getattr(params, n) for n in ('a', 'b', 'c', 'gamma', 'sigma', 'k')}
+    return FitResult(kind='COCPG', omega=params.omega, shape=shape, map=m, cycle=cycle,
+                     target=np.zeros((0, 4)), strides=0, evaluations=0, seconds=0.0,
+                     params=params)
+
+
+# --- the output map ---------------------------------------------------------------------
+
+def _fit_hips(x, target, asym):
+    """Least squares ``target ≈ alpha x + beta`` per candidate; x (n, P, 2), target (P, 2)."""
+    if asym:
+        xm = x.mean(axis=1, keepdims=True)
+        tm = target.mean(axis=0)
+        dx = x - xm
+        alpha = np.sum(dx * (target - tm), axis=1) / np.maximum(np.sum(dx * dx, axis=1), 1e-300)
+        beta = tm - alpha * xm[:, 0]
+    else:
+        xf = x.reshape(len(x), -1)
+        tf = target.reshape(-1)
+        xm = xf.mean(axis=1, keepdims=True)
+        dx = xf - xm
+        a1 = np.sum(dx * (tf - tf.mean()), axis=1) / np.maximum(np.sum(dx * dx, axis=1), 1e-300)
+        b1 = tf.mean() - a1 * xm[:, 0]
+        alpha = np.column_stack([a1, a1])
+        beta = np.column_stack([b1, b1])
+    resid = alpha[:, None, :] * x + beta[:, None, :] - target
+    return alpha, beta, np.sqrt(np.mean(resid ** 2, axis=1))
+
+
+def _knee_residual(p, x2, hip, target, asym):
+    a_, theta = p[0], p[1]
+    u = a_ * x2 - KNEE_GAIN * KNEE_HIP_MIX * hip + theta
+    if asym:
+        g = np.exp(np.array([p[2], -p[2]]))
+        return (g * u * u + p[3:5] - target).ravel()
+    return (u * u + p[2] - target).ravel()
+
+
+def _fit_knees(x2, hip, target, asym, start=None):
+    """Fit the knee map to one cycle: x2 (P, 2) states, hip (P, 2) deg without offsets."""
+    lo_a = KNEE_GAIN / SPECS['d22'].high
+    hi_a = KNEE_GAIN / SPECS['d22'].low
+    best = None
+    starts = [start] if start is not None else [
+        (KNEE_GAIN / SPECS['d22'].default, SPECS['theta'].default),
+        (KNEE_GAIN / SPECS['d22'].default, -SPECS['theta'].default)]
+    for s in starts:
+        a0 = float(np.clip(s[0], lo_a * 1.001, hi_a * 0.999))
+        t0 = float(np.clip(s[1], -9.99, 9.99))
+        if asym:
+            p0 = [a0, t0, 0.0, 0.0, 0.0]
+            lb = [lo_a, -10.0, np.log(0.5), -65.0, -65.0]
+            ub = [hi_a, 10.0, np.log(2.0), 65.0, 65.0]
+        else:
+            p0 = [a0, t0, 0.0]
+            lb = [lo_a, -10.0, -45.0]
+            ub = [hi_a, 10.0, 45.0]
+        r = least_squares(_knee_residual, p0, bounds=(lb, ub), args=(x2, hip, target, asym),
+                          x_scale='jac', max_nfev=200)
+        if best is None or r.cost < best.cost:
+            best = r
+    return best
+
+
+def fit_map(cycle, target, asym_hips=False, asym_knees=False, knee_start=None,
+            bounded=True) -> Optional[MapFit]:
+    """
+    Fit the output map to one cycle (P, 4) over phase; None if it needs values out of range.
+
+    ``bounded``: keep d11 and the hip gains inside the COCPG's ranges (the Rayleigh baseline
+    is not bound by them: its state has another scale).
+    """
+    alpha, beta, _ = _fit_hips(cycle[None, :, [0, 2]], target[:, :2], asym_hips)
+    alpha, beta = alpha[0], beta[0]
+    if np.any(alpha <= 0.0):
+        return None
+    d11 = 1.0 / float(np.sqrt(alpha[0] * alpha[1]))
+    g_hip = (float(np.sqrt(alpha[0] / alpha[1])), float(np.sqrt(alpha[1] / alpha[0])))
+    if bounded and not (SPECS['d11'].low <= d11 <= SPECS['d11'].high
+                        and SPECS['right_hip_gain'].low <= g_hip[0] <= SPECS['right_hip_gain'].high
+                        and SPECS['right_hip_gain'].low <= g_hip[1]
+                        <= SPECS['right_hip_gain'].high):
+        return None
+    hip_shared = cycle[:, [0, 2]] / d11
+    r = _fit_knees(cycle[:, [1, 3]], hip_shared, target[:, 2:], asym_knees, knee_start)
+    a_, theta = r.x[0], r.x[1]
+    if asym_knees:
+        g = float(np.exp(r.x[2]))
+        g_knee, o_knee = (g, 1.0 / g), (float(r.x[3]), float(r.x[4]))
+    else:
+        g_knee, o_knee = (1.0, 1.0), (float(r.x[2]), float(r.x[2]))
+    m = MapFit(d11=d11, d22=KNEE_GAIN / float(a_), theta=float(theta),
+               gains=(g_hip[0], g_hip[1], g_knee[0], g_knee[1]),
+               offsets=(float(beta[0]), float(beta[1]), o_knee[0], o_knee[1]),
+               rms=np.zeros(4), asymmetric=(asym_hips, asym_knees))
+    m.rms = np.sqrt(np.mean((m.angles(cycle) - target) ** 2, axis=0))
+    return m
+
+
+def _score_maps(cycles, target, bounded, knee_weight):
+    """
+    Score each cycle (inf where it fails): the weighted RMS over joints of its map's fit.
+
+    With ``knee_weight`` 0 only the hips count and their closed-form fit is all it takes.
+    """
+    scores = np.full(len(cycles), np.inf)
+    good = [i for i, c in enumerate(cycles) if c is not None]
+    if not good:
+        return scores
+    x = np.array([cycles[i][:, [0, 2]] for i in good])
+    alpha, _, hip_rms = _fit_hips(x, target[:, :2], False)
+    d11 = 1.0 / np.maximum(alpha[:, 0], 1e-300)
+    valid = alpha[:, 0] > 0.0
+    if bounded:
+        valid &= (d11 >= SPECS['d11'].low) & (d11 <= SPECS['d11'].high)
+    hip_ms = np.where(valid, np.mean(hip_rms ** 2, axis=1), np.inf)
+    for n, i in enumerate(good):
+        if not np.isfinite(hip_ms[n]):
+            continue
+        if knee_weight > 0.0:
+            m = fit_map(cycles[i], target, bounded=bounded)
+            if m is None:
+                continue
+            knee_ms = float(np.mean(m.rms[2:] ** 2))
+            scores[i] = float(np.sqrt((hip_ms[n] + knee_weight * knee_ms) / (1.0 + knee_weight)))
+        else:
+            scores[i] = float(np.sqrt(hip_ms[n]))
+    return scores
+
+
+def choose_legs(cycle, target, bounded=True) -> MapFit:
+    """Fit the map with and without per-leg trims; keep trims where the data asks for them."""
+    sym = fit_map(cycle, target, bounded=bounded)
+    use = []
+    for pair, kw in ((slice(0, 2), 'asym_hips'), (slice(2, 4), 'asym_knees')):
+        asym = fit_map(cycle, target, bounded=bounded, **{kw: True})
+        if sym is None or asym is None:
+            use.append(False)
+            continue
+        before = float(np.sqrt(np.mean(sym.rms[pair] ** 2)))
+        after = float(np.sqrt(np.mean(asym.rms[pair] ** 2)))
+        use.append(before - after >= max(ASYM_MIN_DEG, ASYM_MIN_SHARE * before))
+    best = fit_map(cycle, target, asym_hips=use[0], asym_knees=use[1], bounded=bounded)
+    return best if best is not None else sym
+
+
+# --- the search -------------------------------------------------------------------------
+
+def _grid(values: Dict[str, Sequence[float]]) -> List[Dict[str, float]]:
+    names = list(values)
+    return [dict(zip(names, combo)) for combo in itertools.product(*values.values())]
+
+
+def _search(cycles_of: Callable, grid, step, bounds, target, bounded, knee_weight, progress):
+    """Coarse grid, then ROUNDS rounds of 3-point refinement; returns (best, n, history)."""
+    candidates = _grid(grid)
+    evaluations = 0
+    history = []
+    best, best_score = None, np.inf
+    spacing = dict(step)
+    for rnd in range(ROUNDS + 1):
+        cycles = cycles_of(candidates)
+        evaluations += len(candidates)
+        scores = _score_maps(cycles, target, bounded, knee_weight)
+        i = int(np.argmin(scores))
+        if scores[i] < best_score:
+            best, best_score = candidates[i], float(scores[i])
+        history.append(best_score)
+        if progress:
+            progress(f'round {rnd} of {ROUNDS}: {len(candidates)} candidates, best score '
+                     f'{best_score:.2f} deg')
+        if best is None:
+            raise ValueError('no candidate fits the recording (is it a walking gait?)')
+        if rnd == ROUNDS:
+            break
+        spacing = {n: s / 2.0 for n, s in spacing.items()}
+        around = {}
+        for n, v in best.items():
+            lo, hi = bounds[n]
+            pts = sorted({float(np.clip(v + d, lo, hi)) for d in (-spacing[n], 0.0, spacing[n])})
+            around[n] = pts
+        candidates = _grid(around)
+    return best, evaluations, history
+
+
+def _cocpg_cycles(candidates):
+    shapes = np.array([[c['a'], c['b'], c['c'], SPECS['gamma'].default, c['sigma'], c['k']]
+                       for c in candidates])
+    res = locked_cycles(shapes, PHASE_POINTS)
+    return [res.states[i] if res.ok[i] else None for i in range(len(candidates))]
+
+
+def _rayleigh_cycles(candidates):
+    res = rayleigh_cycles([c['d'] for c in candidates], points=PHASE_POINTS)
+    return [res.states[i] if res.ok[i] else None for i in range(len(candidates))]
+
+
+def measured_target(t, angles) -> Tuple[np.ndarray, int, float]:
+    """Return the mean stride (P, 4) deg, its stride count and the stride frequency (Hz)."""
+    target, strides = mean_stride(t, angles)
+    angles = np.asarray(angles, dtype=float)
+    omega = 0.5 * (analysis.stride_frequency(t, angles[:, 0])
+                   + analysis.stride_frequency(t, angles[:, 1]))
+    return target, strides, float(omega)
+
+
+def fit_cocpg(t, angles, knee_weight: float = 0.0, progress=None) -> FitResult:
+    """
+    Fit the COCPG to a recording: ``t`` (s), ``angles`` (n, 4) deg in the order right hip,
+    left hip, right knee, left knee.  Returns a :class:`FitResult` whose ``params`` the node
+    accepts.  ``knee_weight``: weight of the knees against the hips in the choice of the shape
+    (0: the shape is fitted to the hips, the knee map then to the knees; see the module).
+    """
+    t0 = time.perf_counter()
+    target, strides, omega = measured_target(t, angles)
+    lo, hi = SPECS['omega'].low, SPECS['omega'].high
+    if not lo <= omega <= hi:
+        raise ValueError(f'the recording walks at {omega:.3f} strides/s; the generator '
+                         f'allows omega in [{lo:g}, {hi:g}] Hz')
+    bounds = {n: (SPECS[n].low, SPECS[n].high) for n in COCPG_STEP}
+    bounds['b'] = (-35.0, 35.0)
+    best, n_eval, history = _search(_cocpg_cycles, COCPG_GRID, COCPG_STEP, bounds, target,
+                                    True, knee_weight, progress)
+    cycle = _cocpg_cycles([best])[0]
+    m = choose_legs(cycle, target)
+    shape = dict(best, gamma=SPECS['gamma'].default)
+    values = dict(shape, omega=omega, d11=m.d11, d22=m.d22, theta=m.theta,
+                  p1=0.5 * (m.offsets[0] + m.offsets[1]), p3=0.5 * (m.offsets[2] + m.offsets[3]))
+    for j, (g, o) in enumerate(zip(GAIN_NAMES, OFFSET_NAMES)):
+        shared = values['p1'] if j < 2 else values['p3']
+        values[g] = m.gains[j]
+        values[o] = m.offsets[j] - shared
+    params = CocpgParams(**{n: _inside(n, float(v)) for n, v in values.items()})
+    # What the node will run: the scalar calibration's cycle and the (range-checked) map.
+    # (FINE times finer than the target, for smooth streams from angles_at.)
+    lc = locked_cycle(params)
+    n = FINE * PHASE_POINTS
+    cycle = np.array([lc.state_at(i / n) for i in range(n)])
+    m = MapFit(d11=params.d11, d22=params.d22, theta=params.theta, gains=params.gains,
+               offsets=params.offsets, rms=np.zeros(4), asymmetric=m.asymmetric)
+    m.rms = np.sqrt(np.mean((m.angles(cycle[::FINE]) - target) ** 2, axis=0))
+    return FitResult(kind='COCPG', omega=omega, shape=shape, map=m, cycle=cycle, target=target,
+                     strides=strides, evaluations=n_eval + 1,
+                     seconds=time.perf_counter() - t0, params=params, history=history)
+
+
+def _inside(name: str, value: float) -> float:
+    """Clip a fitted value into its range (a fit at the edge of a range stops there)."""
+    spec = SPECS[name]
+    return min(max(value, spec.low), spec.high)
+
+
+def fit_rayleigh(t, angles, knee_weight: float = 0.0, progress=None) -> FitResult:
+    """Fit the Rayleigh baseline (ROCPG) to a recording with the COCPG's procedure."""
+    t0 = time.perf_counter()
+    target, strides, omega = measured_target(t, angles)
+    best, n_eval, history = _search(_rayleigh_cycles, RAYLEIGH_GRID, RAYLEIGH_STEP,
+                                    RAYLEIGH_BOUNDS, target, False, knee_weight, progress)
+    cycle = _rayleigh_cycles([best])[0]
+    m = choose_legs(cycle, target, bounded=False)
+    cycle = rayleigh_cycles([best['d']], points=FINE * PHASE_POINTS).states[0]
+    shape = {'d': best['d'], 'l': RAYLEIGH_PAPER['l'], 'k': RAYLEIGH_PAPER['k']}
+    return FitResult(kind='ROCPG', omega=omega, shape=shape, map=m, cycle=cycle, target=target,
+                     strides=strides, evaluations=n_eval + 1,
+                     seconds=time.perf_counter() - t0, history=history)

@@ -1,0 +1,213 @@
+"""
+``cocpg evaluate`` and ``cocpg fit``: the generator against a wearer's recorded gait.
+
+evaluate: the reference (recorded on ``--reference``, or, if the bag has none, the COCPG
+fitted to the measured gait or loaded from ``--params-file``) and the Rayleigh baseline
+(fitted by the same procedure) against the measured stream, with the metrics of
+:mod:`cocpg_core.evaluate`.  fit: :func:`cocpg_core.fit.fit_cocpg` and a ROS params file.
+"""
+
+import datetime
+import json
+import os
+import sys
+from typing import Dict, Optional
+
+from cocpg_core import evaluate as ev
+from cocpg_core.compare import JOINTS, stride_starts
+from cocpg_core.fit import fit_cocpg, fit_rayleigh, FitResult, from_params
+from cocpg_core.params import CocpgParams, PARAM_SPECS
+from cocpg_ros import gait_io
+import numpy as np
+
+REFERENCE_TOPIC = '/cocpg/reference'
+MEASURED_TOPIC = gait_io.JOINT_TOPIC
+
+
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def read_measured(bag: str, topic: str):
+    """Return the measured (t absolute s, angles deg) of ``bag``; GaitDataError if bad."""
+    rec = gait_io.read_bag(bag, topic=topic, relative=False)
+    return rec.t, rec.angles
+
+
+def read_reference(bag: str, topic: str):
+    """Return the reference stream of ``bag`` or None if the bag has no such topic."""
+    if topic not in gait_io.bag_topics(bag):
+        return None
+    rec = gait_io.read_bag(bag, topic=topic, relative=False)
+    return rec.t, rec.angles
+
+
+def _model_stream(model: FitResult, t, meas):
+    """The model's steady gait on the measured time grid, phase 0 at the first stride."""
+    return model.stream(t, float(stride_starts(t, meas)[0]))
+
+
+def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
+                 measured_topic: str = MEASURED_TOPIC, params_file: Optional[str] = None,
+                 baseline: bool = True, progress=_progress) -> Dict[str, object]:
+    """
+    Evaluate the streams of ``bag``; return ``{'models': {name: result}, ...}``.
+
+    Each model's result is :func:`cocpg_core.evaluate.evaluate` of it against the measured
+    stream, plus ``source`` (how the stream was obtained) and its parameters.
+    """
+    t, meas = read_measured(bag, measured_topic)
+    out = {'bag': os.path.normpath(bag), 'measured_topic': measured_topic,
+           'measured_samples': int(len(t)), 'measured_duration_s': float(t[-1] - t[0]),
+           'models': {}}
+    streams = {}
+    ref = None if params_file else read_reference(bag, reference_topic)
+    if ref is not None:
+        streams['COCPG'] = (ref[0], ref[1], f'recorded on {reference_topic}', None)
+    elif params_file:
+        from cocpg_ros.params_file import load_model_parameters
+        params = CocpgParams(**load_model_parameters(params_file))
+        model = from_params(params)
+        streams['COCPG'] = (t, _model_stream(model, t, meas), f'params file {params_file}',
+                            params.as_dict())
+    else:
+        progress(f'{bag}: no {reference_topic}; fitting the COCPG to {measured_topic}')
+        model = fit_cocpg(t, meas, progress=progress)
+        streams['COCPG'] = (t, _model_stream(model, t, meas),
+                            f'fitted to {measured_topic} ({model.seconds:.1f} s)',
+                            model.params.as_dict())
+    if baseline:
+        progress('fitting the Rayleigh baseline (ROCPG) by the same procedure')
+        ray = fit_rayleigh(t, meas, progress=progress)
+        params = dict(ray.shape, omega=ray.omega, d11=ray.map.d11, d22=ray.map.d22,
+                      theta=ray.map.theta, gains=list(ray.map.gains),
+                      offsets=list(ray.map.offsets))
+        streams['ROCPG'] = (t, _model_stream(ray, t, meas),
+                            f'Rayleigh oscillator fitted to {measured_topic}', params)
+    for name, (tr, angles, source, params) in streams.items():
+        res = ev.evaluate(tr, angles, t, meas)
+        res['source'] = source
+        res['parameters'] = params
+        res['t_reference'], res['reference_angles'] = np.asarray(tr), np.asarray(angles)
+        out['models'][name] = res
+    out['measured'] = ev.stream_stats(t, meas)
+    out['t_measured'], out['measured_angles'] = t, meas
+    return out
+
+
+def format_table(result) -> str:
+    """Return the people's table of :func:`run_evaluate`'s result."""
+    lines = [f"{result['bag']}: measured {result['measured_topic']} "
+             f"({result['measured_samples']} samples, {result['measured_duration_s']:.1f} s)"]
+    for name, res in result['models'].items():
+        lines.append(f'  {name}: {res["source"]}')
+    lines.append('')
+    head = f'{"error (deg)":28s}' + ''.join(f'{j:>12s}' for j in JOINTS)
+    lines.append(head)
+    for name, res in result['models'].items():
+        for align, label in (('per_stride', 'per stride'), ('single_lag', 'single lag')):
+            for stat in ('rms', 'max_abs'):
+                vals = res[align][stat]
+                tag = f'{name} {label} {"RMS" if stat == "rms" else "max"}'
+                lines.append(f'{tag:28s}' + ''.join(f'{vals[j]:12.2f}' for j in JOINTS))
+        sl = res['single_lag']
+        lines.append(f'{"":28s}({res["per_stride"]["strides"]} stride pairs; single lag '
+                     f'{1000 * sl["lag_s"]:+.1f} ms over {sl["samples"]} samples)')
+    lines.append('')
+    lines.append(f'{"stream":10s}{"stride freq (Hz)":>18s}{"forward share R/L (%)":>24s}'
+                 f'{"L/R phase":>11s}{"strides":>9s}')
+    rows = [('measured', result['measured'])] + [
+        (name, res['reference']) for name, res in result['models'].items()]
+    for name, s in rows:
+        fs = s['forward_share']
+        lines.append(f'{name:10s}{s["stride_frequency_hz"]:18.4f}'
+                     f'{100 * fs["right_hip"]:13.1f} / {100 * fs["left_hip"]:4.1f}'
+                     f'{s["phase_difference"]:15.3f}{s["strides"]:9d}')
+    lines.append('forward share: the hip extension share of the stride (docs/RESULTS.md); '
+                 'phase: how far the left hip follows the right (0.5 = anti-phase)')
+    return '\n'.join(lines)
+
+
+def plot_evaluation(result, path: str) -> None:
+    """
+    Write the PNG of the paper's Figures 11-13 for this recording.
+
+    Rows: right hip, right knee.  Columns: the mean-stride limit cycle in the phase plane
+    (angle against angular velocity), the trajectories over the first strides (aligned by
+    the single lag), and the difference from the measured stream over the same time.
+    """
+    from cocpg_ros.plots import _pyplot
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(16, 8.5))
+    t_m, meas = result['t_measured'], result['measured_angles']
+    f = result['measured']['stride_frequency_hz']
+    t0 = float(stride_starts(t_m, meas)[0])
+    window = (t_m >= t0) & (t_m <= t0 + 4.0 / f)
+    colors = {'measured': 'k', 'COCPG': 'tab:blue', 'ROCPG': 'tab:orange'}
+    for row, (j, joint) in enumerate(((0, 'right hip'), (2, 'right knee'))):
+        ax = axes[row, 0]
+        period = 1.0 / f
+        curves = [('measured', next(iter(result['models'].values()))['mean_stride']
+                   ['mean_measured'][:, j])]
+        curves += [(n, r['mean_stride']['mean_reference'][:, j])
+                   for n, r in result['models'].items()]
+        for name, y in curves:
+            vel = (np.roll(y, -1) - np.roll(y, 1)) / (2.0 * period / len(y))  # periodic
+            ax.plot(np.append(y, y[0]), np.append(vel, vel[0]), color=colors.get(name),
+                    label=name)
+        ax.set_xlabel(f'{joint} angle (deg)')
+        ax.set_ylabel(f'{joint} angular velocity (deg/s)')
+        ax.set_title(f'{joint}: limit cycle (mean stride)')
+        ax.legend()
+        ax = axes[row, 1]
+        ax.plot(t_m[window] - t0, meas[window, j], color='k', label='measured')
+        for name, r in result['models'].items():
+            lag = r['single_lag']['lag_s']
+            y = np.interp(t_m[window] + lag, r['t_reference'], r['reference_angles'][:, j])
+            ax.plot(t_m[window] - t0, y, color=colors.get(name), label=name)
+        ax.set_xlabel('time (s)')
+        ax.set_ylabel(f'{joint} angle (deg)')
+        ax.set_title(f'{joint}: trajectories (first strides, single-lag aligned)')
+        ax.legend()
+        ax = axes[row, 2]
+        for name, r in result['models'].items():
+            lag = r['single_lag']['lag_s']
+            y = np.interp(t_m[window] + lag, r['t_reference'], r['reference_angles'][:, j])
+            ax.plot(t_m[window] - t0, y - meas[window, j], color=colors.get(name),
+                    label=f'{name} - measured (per-stride max '
+                    f'{r["per_stride"]["max_abs"][JOINTS[j]]:.1f} deg)')
+        ax.axhline(0.0, color='0.6', lw=0.8)
+        ax.set_xlabel('time (s)')
+        ax.set_ylabel(f'{joint} error (deg)')
+        ax.set_title(f'{joint}: modelling error')
+        ax.legend()
+    fig.suptitle(f'{result["bag"]}: COCPG and Rayleigh CPG against the measured gait')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def write_json(result, path: str) -> None:
+    """Write the result's numbers (no arrays) as JSON."""
+    clean = {k: v for k, v in ev.summary(result).items()}
+    with open(path, 'w', encoding='utf-8') as f:
+        json.dump(clean, f, indent=2, sort_keys=True)
+        f.write('\n')
+
+
+def write_params_file(params: CocpgParams, path: str, comment: str = '') -> None:
+    """Write ``params`` as a ROS params file for node ``cocpg`` (every model parameter)."""
+    lines = ['# COCPG parameters written by cocpg fit ' +
+             datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')]
+    lines += [f'# {c}' for c in comment.splitlines()]
+    lines += ['cocpg:', '  ros__parameters:']
+    values = params.as_dict()
+    for spec in PARAM_SPECS:
+        lines.append(f'    {spec.name}: {values[spec.name]!r}    # {spec.unit}')
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write('\n'.join(lines) + '\n')
+
+
+def fit_quality(model: FitResult, t, meas) -> Dict[str, object]:
+    """The evaluate metrics of a fitted model against the recording it was fitted to."""
+    return ev.evaluate(t, _model_stream(model, t, meas), t, meas)
