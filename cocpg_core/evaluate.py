@@ -25,7 +25,8 @@ import numpy as np
 from . import analysis
 from .compare import JOINTS, strides
 
-LAG_STEP = 0.005  # s, coarse grid of the single-lag search (refined to 0.1 ms)
+LAG_STEP = 0.005  # s, coarse grid of the single-lag search
+FINE_LAG_STEP = 1e-4  # s, its refinement
 
 
 def _per_joint(values) -> Dict[str, float]:
@@ -67,7 +68,8 @@ def per_stride(t_ref, ref, t_meas, meas) -> Dict[str, object]:
 def _lag_cost(t_ref, ref, t_meas, meas, lag):
     tt = t_meas + lag
     m = (tt >= t_ref[0]) & (tt <= t_ref[-1])
-    if m.sum() < 0.5 * len(t_meas):
+    # At least half of the shorter stream must overlap.
+    if not m.any() or (tt[m][-1] - tt[m][0]) < 0.5 * min(np.ptp(t_ref), np.ptp(t_meas)):
         return np.inf, m, None
     r = np.column_stack([np.interp(tt[m], t_ref, ref[:, j]) for j in range(4)])
     d = r - meas[m]
@@ -84,10 +86,11 @@ def single_lag(t_ref, ref, t_meas, meas, max_lag: Optional[float] = None) -> Dic
     t_meas, meas = np.asarray(t_meas, float), np.asarray(meas, float)
     if max_lag is None:
         max_lag = 0.5 / analysis.stride_frequency(t_meas, meas[:, 0])
-    lags = np.arange(-max_lag, max_lag + 1e-12, LAG_STEP)
+    n = int(max_lag / LAG_STEP)
+    lags = LAG_STEP * np.arange(-n, n + 1)
     costs = [_lag_cost(t_ref, ref, t_meas, meas, lag)[0] for lag in lags]
     best = float(lags[int(np.argmin(costs))])
-    fine = np.arange(best - LAG_STEP, best + LAG_STEP + 1e-12, 1e-4)
+    fine = best + FINE_LAG_STEP * np.arange(-50, 51)
     costs = [_lag_cost(t_ref, ref, t_meas, meas, lag)[0] for lag in fine]
     best = float(fine[int(np.argmin(costs))])
     cost, m, d = _lag_cost(t_ref, ref, t_meas, meas, best)

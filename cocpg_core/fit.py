@@ -299,7 +299,12 @@ def _search(cycles_of: Callable, grid, step, bounds, target, bounded, knee_weigh
             progress(f'round {rnd} of {ROUNDS}: {len(candidates)} candidates, best score '
                      f'{best_score:.2f} deg')
         if best is None:
-            raise ValueError('no candidate fits the recording (is it a walking gait?)')
+            hip = np.ptp(target[:, :2], axis=0)
+            raise ValueError(
+                f'no shape fits the recording within the parameter ranges: its mean stride '
+                f'swings the hips {hip[0]:.0f} / {hip[1]:.0f} deg (the generator, with d11 in '
+                f'[{SPECS["d11"].low:g}, {SPECS["d11"].high:g}], reaches about 1 to 110 deg); is '
+                'it a walking gait, in degrees, flexion positive?')
         if rnd == ROUNDS:
             break
         spacing = {n: s / 2.0 for n, s in spacing.items()}

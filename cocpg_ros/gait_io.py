@@ -13,7 +13,7 @@ rosbags, so ``ros2 bag info`` / ``ros2 bag play`` take them in a full ROS instal
 from dataclasses import dataclass
 import math
 import os
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -157,13 +157,15 @@ def _typestore():
 
 
 def write_bag(rec: GaitRecording, out_dir: str, joint_names: Sequence[str] = JOINTS,
-              progress=None) -> None:
+              progress=None, extra: Sequence[Tuple[str, GaitRecording]] = ()) -> None:
     """
     Write ``rec`` as a rosbag2 (version 9, MCAP) folder ``out_dir``, which must not exist.
 
     Each sample is a JointState stamped ``t`` seconds after time 0 (the bag's log time is the
     same), positions in radians; velocities are not recorded (a potentiometer measures
-    angles).  Contacts, if present, go on ``CONTACT_TOPIC`` with the same stamps.
+    angles).  Contacts, if present, go on ``CONTACT_TOPIC`` with the same stamps.  ``extra``:
+    more JointState streams ``(topic, recording)`` on the same clock (e.g. a reference to
+    evaluate against the measured gait).
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
     if os.path.exists(out_dir):
@@ -185,6 +187,15 @@ def write_bag(rec: GaitRecording, out_dir: str, joint_names: Sequence[str] = JOI
         if rec.contacts is not None:
             cconn = writer.add_connection(CONTACT_TOPIC, UInt8MultiArray.__msgtype__,
                                           typestore=ts)
+        for topic, other in extra:
+            xconn = writer.add_connection(topic, JointState.__msgtype__, typestore=ts)
+            for ti, pos in zip(other.t, np.radians(other.angles)):
+                ns = int(round(ti * 1e9))
+                header = Header(stamp=Time(sec=ns // 1_000_000_000,
+                                           nanosec=ns % 1_000_000_000), frame_id='')
+                msg = JointState(header=header, name=list(joint_names), position=pos,
+                                 velocity=np.empty(0), effort=np.empty(0))
+                writer.write(xconn, ns, ts.serialize_cdr(msg, JointState.__msgtype__))
         n = len(rec.t)
         for i in range(n):
             ns = int(round(rec.t[i] * 1e9))
