@@ -15,11 +15,11 @@ The procedure (docs/RESULTS.md, "How the fit works"):
    + p3`` by nonlinear least squares in ``d22, theta, p3`` (scipy).  A candidate's score is
    the RMS difference of the hips over all phases (with ``knee_weight`` > 0, the knees'
    weighted in).  Model and recording are aligned peak on peak (phase 0 = the right hip's
-   maximum flexion, as in every other comparison here); for both models alike.  The hips choose the shape because the cardioid exists for them (the time
-   ratio) and the knee map of Eq. 27, a single square, cannot follow a real knee's stance
-   flexion: scored together, the knees pull the shape away from the hips' (on GaitPrint: hip
-   RMS 2.5-3.1 deg when the hips choose, 5.4-6.6 deg when all four joints do, for knees
-   10.4 instead of 13.9 deg).
+   maximum flexion, as in every other comparison here), for both models alike.  The hips
+   choose the shape because the cardioid exists for them (the time ratio) and the knee map
+   of Eq. 27, a single square, cannot follow a real knee's stance flexion: scored together,
+   the knees pull the shape away from the hips' (on GaitPrint: hip RMS 2.3-2.4 deg when the
+   hips choose, 5.4-6.6 deg when all four joints do, for knees 10.4 instead of 15.3 deg).
 4. Legs.  With the best shape the map is fitted again with per-leg gains and offsets
    (``right_hip_gain`` ...); they are kept for hips or knees when they lower that pair's RMS
    by at least ``ASYM_MIN_DEG`` and ``ASYM_MIN_SHARE`` of it, else the legs share the map.
@@ -81,7 +81,7 @@ class MapFit:
     asymmetric: Tuple[bool, bool] = (False, False)  # (hips, knees)
 
     def angles(self, states) -> np.ndarray:
-        """Return the joint angles (…, 4) in deg of states (…, 4)."""
+        """Map model states (last axis of 4) to joint angles in deg (same shape)."""
         s = np.asarray(states, dtype=float)
         return map_angles(s.T, self.d11, self.d22, self.theta, self.gains, self.offsets).T
 
@@ -93,7 +93,7 @@ class FitResult:
     kind: str                       # 'COCPG' or 'ROCPG'
     omega: float
     shape: Dict[str, float]
-    map: MapFit
+    map: MapFit  # noqa: A003 - the output map, as the paper calls it
     cycle: np.ndarray               # (PHASE_POINTS, 4) model states over phase
     target: np.ndarray              # (PHASE_POINTS, 4) measured mean stride (deg)
     strides: int
@@ -340,10 +340,11 @@ def measured_target(t, angles) -> Tuple[np.ndarray, int, float]:
 
 def fit_cocpg(t, angles, knee_weight: float = 0.0, progress=None) -> FitResult:
     """
-    Fit the COCPG to a recording: ``t`` (s), ``angles`` (n, 4) deg in the order right hip,
-    left hip, right knee, left knee.  Returns a :class:`FitResult` whose ``params`` the node
-    accepts.  ``knee_weight``: weight of the knees against the hips in the choice of the shape
-    (0: the shape is fitted to the hips, the knee map then to the knees; see the module).
+    Fit the COCPG to a recording; return a :class:`FitResult` whose ``params`` the node takes.
+
+    ``t`` (s), ``angles`` (n, 4) deg in the order right hip, left hip, right knee, left knee.
+    ``knee_weight``: weight of the knees against the hips in the choice of the shape (0: the
+    shape is fitted to the hips, the knee map then to the knees; see the module).
     """
     t0 = time.perf_counter()
     target, strides, omega = measured_target(t, angles)

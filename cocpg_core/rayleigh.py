@@ -35,11 +35,11 @@ class RayleighCycles:
     ok: np.ndarray
 
 
-def _field(y, v, d, l, k):
-    return v, d * (l - v * v) * v - k * k * y
+def _field(y, v, d, lev, k):
+    return v, d * (lev - v * v) * v - k * k * y
 
 
-def rayleigh_cycles(d, l: float = PAPER['l'], k: float = PAPER['k'],
+def rayleigh_cycles(d, l: float = PAPER['l'], k: float = PAPER['k'],  # noqa: E741 - Eq. 28
                     points: int = 100) -> RayleighCycles:
     """
     Return the limit cycles of Eq. 28 for each value in ``d`` (vectorised RK4).

@@ -156,7 +156,7 @@ def _parser() -> argparse.ArgumentParser:
     evl.add_argument('--no-baseline', action='store_true', help='skip the Rayleigh baseline')
     evl.add_argument('--json', metavar='OUT.json', help='also write the numbers as JSON')
     evl.add_argument('--plot', metavar='OUT.png', help='also write the figure (phase plane, '
-                     'trajectories, error: the paper\'s Figures 11-13)')
+                     "trajectories, error: the paper's Figures 11-13)")
     fit = sub.add_parser(
         'fit', help="fit the generator's parameters to a recording and write a params file",
         description='Identify omega, d11, d22, p1, p3, theta, the shape (a, b, c) and the '

@@ -43,7 +43,7 @@ def read_reference(bag: str, topic: str):
 
 
 def _model_stream(model: FitResult, t, meas):
-    """The model's steady gait on the measured time grid, phase 0 at the first stride."""
+    """Return the model's steady gait on the measured times, phase 0 at the first stride."""
     return model.stream(t, float(stride_starts(t, meas)[0]))
 
 
@@ -189,7 +189,7 @@ def plot_evaluation(result, path: str) -> None:
 
 def write_json(result, path: str) -> None:
     """Write the result's numbers (no arrays) as JSON."""
-    clean = {k: v for k, v in ev.summary(result).items()}
+    clean = dict(ev.summary(result))
     with open(path, 'w', encoding='utf-8') as f:
         json.dump(clean, f, indent=2, sort_keys=True)
         f.write('\n')
@@ -209,5 +209,5 @@ def write_params_file(params: CocpgParams, path: str, comment: str = '') -> None
 
 
 def fit_quality(model: FitResult, t, meas) -> Dict[str, object]:
-    """The evaluate metrics of a fitted model against the recording it was fitted to."""
+    """Return the evaluate metrics of a fitted model against the recording it came from."""
     return ev.evaluate(t, _model_stream(model, t, meas), t, meas)

@@ -19,6 +19,7 @@ from cocpg_core.cycle import locked_cycle, point_on_cycle
 from cocpg_core.integrate import make_rk4_step
 from cocpg_core.model import cardioid, joint_angles, oscillator_field
 from cocpg_core.params import CocpgParams
+from cocpg_core.reference import Reference
 from cocpg_core.simulate import simulate
 from cocpg_ros.gait_io import GaitDataError
 import numpy as np
@@ -36,14 +37,14 @@ def _progress(msg: str) -> None:
 
 
 def _cycle_angles(params: CocpgParams, points: int = 1000) -> np.ndarray:
-    """Joint angles (points, 4) deg over one locked stride."""
+    """Return the joint angles (points, 4) deg over one locked stride."""
     lc = locked_cycle(params)
     states = np.array([lc.state_at(i / points) for i in range(points)])
     return joint_angles(states.T, params).T
 
 
 def _tiled(params: CocpgParams, strides: int = 4, points: int = 1000):
-    """Times (s) and angles of ``strides`` steady strides at omega."""
+    """Return times (s) and angles of ``strides`` steady strides at omega."""
     a = np.tile(_cycle_angles(params, points), (strides, 1))
     t = np.arange(len(a)) / (points * params.omega)
     return t, a
@@ -57,7 +58,7 @@ def _distance(x1, x2, shape=PAPER_SHAPE):
 # --- Section 3.1 --------------------------------------------------------------------------
 
 def time_ratio_against_b(plt, out: str) -> Dict[str, object]:
-    """The hip extension share of the coupled generator against b (others at defaults)."""
+    """Measure the hip extension share of the coupled generator against b."""
     bs = [-200, -100, -35, -25, -15, -5, 0, 5, 15, 25, 35, 100, 200]
     rows = []
     for b in bs:
@@ -82,7 +83,7 @@ def time_ratio_against_b(plt, out: str) -> Dict[str, object]:
 
 
 def single_oscillator(plt, out: str) -> Dict[str, object]:
-    """Initial conditions, the pulse of 45 and convergence against gamma (Section 3.1)."""
+    """Run Section 3.1: initial conditions, the pulse of 45, convergence against gamma."""
     a, b, c = PAPER_SHAPE
     res = {}
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.8))
@@ -142,8 +143,20 @@ def single_oscillator(plt, out: str) -> Dict[str, object]:
                     'max_hip_deg': float(sim.angles[:, 0].max()),
                     'finite': bool(np.all(np.isfinite(sim.angles))),
                     'guard_events': int(sim.guard_events)}
-    ax.plot(sim.t, sim.angles[:, 0], label='right hip')
-    ax.plot(sim.t, sim.angles[:, 1], label='left hip')
+    # What the node publishes for the same pulse (~/perturb: cross-fade and output limits).
+    ref = Reference(DEFAULT, 1000.0)
+    pub = []
+    for i in range(len(sim.t)):
+        if i == 3000:
+            ref.perturb((45.0, 0.0, 0.0, 0.0))
+        pub.append(ref.tick()[0][0])
+    pub = np.degrees(pub)
+    res['pulse']['published_max_hip_deg'] = float(pub.max())
+    res['pulse']['published_max_speed_deg_s'] = float(np.abs(np.diff(pub)).max() * 1000.0)
+    ax.plot(sim.t, sim.angles[:, 0], label='right hip (model)')
+    ax.plot(sim.t, sim.angles[:, 1], label='left hip (model)')
+    ax.plot(sim.t, pub, 'k', lw=1, label='right hip published by the node (~/perturb)')
+    ax.set_ylim(-30, 120)
     ax.axvline(3.0, color='0.5', ls=':', label='pulse of 45 on x1')
     ax.set_xlabel('time (s)')
     ax.set_ylabel('hip angle (deg)')
@@ -158,7 +171,7 @@ def single_oscillator(plt, out: str) -> Dict[str, object]:
 # --- Section 3.2 --------------------------------------------------------------------------
 
 def sweeps(plt, out: str) -> Dict[str, object]:
-    """omega, D and P sweeps with the paper's values (Section 3.2), other values default."""
+    """Run the omega, D and P sweeps of Section 3.2 (paper's values, others default)."""
     res = {'omega': [], 'D': [], 'P': []}
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
     for omega in (1.0, 2.0, 3.0):
@@ -187,8 +200,8 @@ def sweeps(plt, out: str) -> Dict[str, object]:
     axes[0].set_xlabel('time (s)')
     axes[0].set_ylabel('right hip (deg)')
     axes[0].set_title('Section 3.2.1: frequency omega')
-    for ax, title in ((axes[1], 'Section 3.2.2: amplitude D'), (axes[2], 'Section 3.2.3: '
-                                                                          'offset P')):
+    titles = ('Section 3.2.2: amplitude D', 'Section 3.2.3: offset P')
+    for ax, title in zip(axes[1:], titles):
         ax.set_xlabel('gait phase (1)')
         ax.set_ylabel('joint angle (deg)')
         ax.set_title(title)
@@ -203,7 +216,7 @@ def sweeps(plt, out: str) -> Dict[str, object]:
 # --- Section 4 ----------------------------------------------------------------------------
 
 def section4(out: str, bags: Sequence[str]) -> List[Dict[str, object]]:
-    """COCPG and ROCPG fitted to each recording; evaluate's metrics and figure."""
+    """Fit COCPG and ROCPG to each recording; return evaluate's metrics, write the figure."""
     from cocpg_core import evaluate as ev
     from cocpg_ros import evaluation
     rows = []
@@ -224,7 +237,7 @@ def section4(out: str, bags: Sequence[str]) -> List[Dict[str, object]]:
 # --- the report ---------------------------------------------------------------------------
 
 def _md(res) -> str:
-    L = ['# Results: the paper\'s experiments re-run', '',
+    L = ["# Results: the paper's experiments re-run", '',
          'Made by `cocpg reproduce OUTDIR` (this file, results.json and the PNGs).', '']
     L += ['## Section 3.1: time ratio against b (figure time_ratio_b.png)', '',
           '| b | hip extension share | flexion share |', '| --- | --- | --- |']
@@ -240,7 +253,10 @@ def _md(res) -> str:
     p = s['pulse']
     L += ['', f'Pulse of 45 on x1 of the generator at its defaults (1 kHz): back within 1 % of '
           f'the cycle width after {1e3 * p["return_s"]:.0f} ms ({p["return_strides"]:.2f} '
-          f'strides); largest right hip {p["max_hip_deg"]:.1f} deg; finite {p["finite"]}. '
+          f'strides); largest right hip of the model {p["max_hip_deg"]:.1f} deg; finite '
+          f'{p["finite"]}.  The node (~/perturb, which cross-fades to the perturbed gait, and '
+          f'its output limits) publishes at most {p["published_max_hip_deg"]:.1f} deg and '
+          f'{p["published_max_speed_deg_s"]:.0f} deg/s for the same pulse.  '
           'Paper: returns "in a short time".', '',
           '| gamma | return from (30, 0) (ms, model time) | paper (ms) |', '| --- | --- | --- |']
     L += [f'| {r["gamma"]} | {r["return_ms"]:.2f} | {r["paper_ms"]:g} |'
