@@ -54,7 +54,8 @@ def test_starts_standing_when_not_enabled():
 @pytest.mark.parametrize('change', [
     {'omega': 1.5}, {'omega': 0.3}, {'d11': 0.05}, {'d22': 0.012}, {'p1': -20.0},
     {'p3': 30.0}, {'theta': -3.0}, {'b': -30.0}, {'a': 3.0, 'c': -6.0}, {'sigma': -0.25},
-    {'gamma': 0.05, 'k': 1.5},
+    {'gamma': 0.05, 'k': 1.5}, {'right_hip_gain': 2.0, 'left_knee_gain': 0.5},
+    {'right_hip_offset': 20.0, 'left_knee_offset': -20.0},
 ])
 def test_parameter_changes_never_jump(change):
     ref = Reference(CocpgParams(), RATE, transition_time=0.5)
@@ -183,3 +184,18 @@ def test_published_phase_is_continuous_through_a_perturbation():
     gen = ref._gait
     err = (gen.cycle.phase_of(*gen.state[:2]) - gen.phase() + 0.5) % 1.0 - 0.5
     assert abs(err) < 0.005  # re-anchored to the cycle after the perturbation
+
+
+def test_per_leg_trims_reach_their_joint_only():
+    base = Reference(CocpgParams(), RATE, transition_time=0.2)
+    trimmed = Reference(CocpgParams(), RATE, transition_time=0.2)
+    run(base, 2.0)
+    run(trimmed, 2.0)
+    trimmed.set_params(CocpgParams(left_hip_offset=5.0, right_knee_gain=1.2))
+    a, _ = run(base, 3.0)
+    b, _ = run(trimmed, 3.0)
+    d = np.degrees(b - a)[-1000:]  # after the ramp
+    assert np.allclose(d[:, 1], 5.0, atol=1e-6)            # left hip: +5 deg
+    assert np.allclose(d[:, 0], 0.0) and np.allclose(d[:, 3], 0.0)
+    knee = np.degrees(a[-1000:, 2])                          # right knee: 1.2 x the square
+    assert np.allclose(d[:, 2], 0.2 * knee, atol=1e-6)
