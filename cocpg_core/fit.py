@@ -44,9 +44,11 @@ from .batch import locked_cycles
 from .compare import mean_stride, PHASE_POINTS
 from .cycle import locked_cycle
 from .model import KNEE_GAIN, KNEE_HIP_MIX, map_angles
-from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
+from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SHAPE_NAMES, SPECS
 from .rayleigh import PAPER as RAYLEIGH_PAPER, rayleigh_cycles
 
+# Starting values of 0.05 / d22 times the cycle's x2 range (the defaults' is about 10).
+KNEE_STARTS = (3.0, 10.0, 30.0)
 FINE = 10  # a fitted model's cycle is kept at FINE * PHASE_POINTS phases
 ASYM_MIN_DEG = 0.3
 ASYM_MIN_SHARE = 0.1
@@ -94,7 +96,7 @@ class FitResult:
     omega: float
     shape: Dict[str, float]
     map: MapFit  # noqa: A003 - the output map, as the paper calls it
-    cycle: np.ndarray               # (PHASE_POINTS, 4) model states over phase
+    cycle: np.ndarray               # (m, 4) model states over a stride, phase i / m
     target: np.ndarray              # (PHASE_POINTS, 4) measured mean stride (deg)
     strides: int
     evaluations: int
@@ -127,7 +129,7 @@ def from_params(params: CocpgParams, points: int = 1000) -> FitResult:
     cycle = np.array([lc.state_at(i / points) for i in range(points)])
     m = MapFit(d11=params.d11, d22=params.d22, theta=params.theta, gains=params.gains,
                offsets=params.offsets, rms=np.full(4, np.nan))
-    shape = {n: getattr(params, n) for n in ('a', 'b', 'c', 'gamma', 'sigma', 'k')}
+    shape = dict(zip(SHAPE_NAMES, params.shape))
     return FitResult(kind='COCPG', omega=params.omega, shape=shape, map=m, cycle=cycle,
                      target=np.zeros((0, 4)), strides=0, evaluations=0, seconds=0.0,
                      params=params)
@@ -165,33 +167,41 @@ def _knee_residual(p, x2, hip, target, asym):
     return (u * u + p[2] - target).ravel()
 
 
-def _fit_knees(x2, hip, target, asym, start=None):
-    """Fit the knee map to one cycle: x2 (P, 2) states, hip (P, 2) deg without offsets."""
-    lo_a = KNEE_GAIN / SPECS['d22'].high
-    hi_a = KNEE_GAIN / SPECS['d22'].low
+def _fit_knees(x2, hip, target, asym, bounded):
+    """
+    Fit the knee map to one cycle: x2 (P, 2) states, hip (P, 2) deg without offsets.
+
+    Started from several scales of ``0.05 / d22`` relative to the cycle's x2 range (so that
+    a state of any size, the Rayleigh oscillator's too, starts near its fit) and both signs
+    of theta; the COCPG is held to its parameter ranges (``bounded``).
+    """
+    inf = np.inf
+    if bounded:
+        lo_a, hi_a = KNEE_GAIN / SPECS['d22'].high, KNEE_GAIN / SPECS['d22'].low
+        lo_t, hi_t, lim_p3, lim_o = -10.0, 10.0, 45.0, 65.0
+    else:
+        lo_a, hi_a, lo_t, hi_t, lim_p3, lim_o = 1e-12, inf, -inf, inf, inf, inf
+    span = max(float(np.ptp(x2)), 1e-12)
     best = None
-    starts = [start] if start is not None else [
-        (KNEE_GAIN / SPECS['d22'].default, SPECS['theta'].default),
-        (KNEE_GAIN / SPECS['d22'].default, -SPECS['theta'].default)]
-    for s in starts:
-        a0 = float(np.clip(s[0], lo_a * 1.001, hi_a * 0.999))
-        t0 = float(np.clip(s[1], -9.99, 9.99))
-        if asym:
-            p0 = [a0, t0, 0.0, 0.0, 0.0]
-            lb = [lo_a, -10.0, np.log(0.5), -65.0, -65.0]
-            ub = [hi_a, 10.0, np.log(2.0), 65.0, 65.0]
-        else:
-            p0 = [a0, t0, 0.0]
-            lb = [lo_a, -10.0, -45.0]
-            ub = [hi_a, 10.0, 45.0]
-        r = least_squares(_knee_residual, p0, bounds=(lb, ub), args=(x2, hip, target, asym),
-                          x_scale='jac', max_nfev=200)
-        if best is None or r.cost < best.cost:
-            best = r
+    for ratio in KNEE_STARTS:
+        for theta0 in (SPECS['theta'].default, -SPECS['theta'].default):
+            a0 = float(np.clip(ratio / span, lo_a * 1.001, hi_a * 0.999))
+            if asym:
+                p0 = [a0, theta0, 0.0, 0.0, 0.0]
+                lb = [lo_a, lo_t, np.log(0.5), -lim_o, -lim_o]
+                ub = [hi_a, hi_t, np.log(2.0), lim_o, lim_o]
+            else:
+                p0 = [a0, theta0, 0.0]
+                lb = [lo_a, lo_t, -lim_p3]
+                ub = [hi_a, hi_t, lim_p3]
+            r = least_squares(_knee_residual, p0, bounds=(lb, ub),
+                              args=(x2, hip, target, asym), x_scale='jac', max_nfev=200)
+            if best is None or r.cost < best.cost:
+                best = r
     return best
 
 
-def fit_map(cycle, target, asym_hips=False, asym_knees=False, knee_start=None,
+def fit_map(cycle, target, asym_hips=False, asym_knees=False,
             bounded=True) -> Optional[MapFit]:
     """
     Fit the output map to one cycle (P, 4) over phase; None if it needs values out of range.
@@ -211,7 +221,7 @@ def fit_map(cycle, target, asym_hips=False, asym_knees=False, knee_start=None,
                         <= SPECS['right_hip_gain'].high):
         return None
     hip_shared = cycle[:, [0, 2]] / d11
-    r = _fit_knees(cycle[:, [1, 3]], hip_shared, target[:, 2:], asym_knees, knee_start)
+    r = _fit_knees(cycle[:, [1, 3]], hip_shared, target[:, 2:], asym_knees, bounded)
     a_, theta = r.x[0], r.x[1]
     if asym_knees:
         g = float(np.exp(r.x[2]))

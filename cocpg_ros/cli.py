@@ -180,6 +180,9 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument('outdir', metavar='OUTDIR', help='folder to write (created if needed)')
     rep.add_argument('--bags', nargs='*', metavar='BAG', help='recordings for Section 4 '
                      '(default: the shipped bags)')
+    rep.add_argument('--into', metavar='DOC.md', help='also write results.md into DOC.md '
+                     'between its "<!-- reproduce:begin" and "<!-- reproduce:end -->" markers '
+                     '(docs/RESULTS.md)')
     return top
 
 
@@ -252,10 +255,14 @@ def _fit(args) -> int:
 
 def _reproduce(args) -> int:
     from cocpg_ros.reproduce import reproduce
+    if args.into and not os.path.isfile(args.into):
+        raise UsageError(f'--into {args.into}: no such file')
     try:
-        return reproduce(args.outdir, args.bags)
+        return reproduce(args.outdir, args.bags, args.into)
     except OSError as e:
         raise UsageError(f'{args.outdir}: {e.strerror}') from None
+    except ValueError as e:
+        raise UsageError(str(e)) from None
 
 
 def _simulate(args) -> int:

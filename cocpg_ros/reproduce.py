@@ -304,8 +304,31 @@ def _md(res) -> str:
     return '\n'.join(L)
 
 
-def reproduce(outdir: str, bags: Optional[Sequence[str]] = None) -> int:
-    """Run every experiment; write OUTDIR/results.md, results.json and the PNGs."""
+BEGIN = '<!-- reproduce:begin'
+END = '<!-- reproduce:end -->'
+
+
+def update_document(path: str, generated: str) -> None:
+    """Replace the block between the reproduce markers of ``path`` with ``generated``."""
+    with open(path, encoding='utf-8') as f:
+        text = f.read()
+    if BEGIN not in text or END not in text:
+        raise ValueError(f'{path}: no "{BEGIN} ... -->" and "{END}" markers to write between')
+    head, rest = text.split(BEGIN, 1)
+    marker, _ = rest.split('-->', 1)
+    tail = rest.split(END, 1)[1]
+    body = generated.split('\n', 1)[1].lstrip('\n')  # without its title
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write(f'{head}{BEGIN}{marker}-->\n{body}{END}{tail}')
+
+
+def reproduce(outdir: str, bags: Optional[Sequence[str]] = None,
+              into: Optional[str] = None) -> int:
+    """
+    Run every experiment; write OUTDIR/results.md, results.json and the PNGs.
+
+    ``into``: also put results.md into that document, between its reproduce markers.
+    """
     from cocpg_ros.plots import _pyplot
     plt = _pyplot()
     os.makedirs(outdir, exist_ok=True)
@@ -323,8 +346,12 @@ def reproduce(outdir: str, bags: Optional[Sequence[str]] = None) -> int:
     with open(os.path.join(outdir, 'results.json'), 'w', encoding='utf-8') as f:
         json.dump(res, f, indent=2, sort_keys=True)
         f.write('\n')
+    md = _md(res)
     with open(os.path.join(outdir, 'results.md'), 'w', encoding='utf-8') as f:
-        f.write(_md(res))
+        f.write(md)
+    if into:
+        update_document(into, md)
+        _progress(f'updated {into}')
     _progress(f'done in {time.perf_counter() - start:.0f} s: {outdir}/results.md, results.json '
               'and the figures')
     print(os.path.join(outdir, 'results.md'))
