@@ -3,19 +3,22 @@ Metrics of a reference stream against a measured one: errors, time ratio, phase,
 
 Two alignments, because they answer two questions (both are reported):
 
-- ``per_stride``: each stream is cut into strides at the right hip's maximum flexion (gait
-  phase 0); each measured stride is paired with the reference stride that starts nearest
-  to it (within half a stride), both are resampled over phase and compared point by point.
-  This is the error of the *shape* of each stride, whatever the cadence: what a controller
-  tracking the reference at the wearer's phase sees.
-- ``single_lag``: one time shift for the whole run (the one that minimises the squared
-  difference of the two hips, searched within half a stride either way: the hips set the
-  gait phase, as for ``per_stride``); then the
-  samples are compared in time.  This also counts drift in cadence: a reference at a fixed
-  frequency that differs from the wearer's drifts out of phase and the error grows.
+- ``per_stride``: the measured stream is cut into strides at the right hip's maximum
+  flexion (:func:`cocpg_core.compare.strides`: pauses, outlier strides and strides over a
+  sampling gap are left out); for each stride, the reference is shifted in time by the lag
+  that best matches that stride's hips (searched within half a stride either way) and the
+  samples of the stride are compared.  One lag per stride: this is the error of the shape of
+  each stride, wherever and however fast the reference happens to be; the stride-to-stride
+  variability of the wearer still counts.
+- ``single_lag``: one time shift for the whole run (the one that best matches the hips over
+  the run, searched the same way); then all samples are compared.  A reference at a fixed
+  frequency that differs from the wearer's cadence drifts out of phase and pays for it here.
 
-``mean_stride`` (the mean strides over phase compared, as :mod:`cocpg_core.compare`) is
-given as well.  Errors are in degrees, per joint: RMS and maximum absolute.
+Samples of the reference are interpolated linearly; a reference sample interval longer than
+:func:`cocpg_core.compare.gap_threshold` is a gap, and measured samples that would need it
+are left out (and counted).  Errors are in degrees, per joint: RMS and maximum absolute.
+``mean_stride`` holds the two streams' mean strides over phase (each cut at its own right
+hip maxima), for plots.
 """
 
 from typing import Dict, Optional
@@ -23,10 +26,11 @@ from typing import Dict, Optional
 import numpy as np
 
 from . import analysis
-from .compare import JOINTS, strides
+from .compare import gap_threshold, JOINTS, strides
 
-LAG_STEP = 0.005  # s, coarse grid of the single-lag search
-FINE_LAG_STEP = 1e-4  # s, its refinement
+LAG_STEP = 0.005  # s, coarse grid of the lag searches
+FINE_LAG_STEP = 1e-4  # s, their refinement
+MIN_STRIDES = 5  # complete strides a stream needs to be evaluated
 
 
 def _per_joint(values) -> Dict[str, float]:
@@ -34,46 +38,95 @@ def _per_joint(values) -> Dict[str, float]:
 
 
 def stream_stats(t, angles) -> Dict[str, object]:
-    """Return stride frequency (Hz), hip time ratios, left/right phase and stride count."""
+    """
+    Return stride frequency (Hz), hip time ratios, left/right phase and stride count.
+
+    The stride frequency is one over the median stride kept by
+    :func:`cocpg_core.compare.strides` (so a pause does not lower it).
+    """
     t = np.asarray(t, float)
     angles = np.asarray(angles, float)
-    out = {}
+    st = strides(t, angles, min_strides=MIN_STRIDES)
     tr = [analysis.time_ratio(t, angles[:, j]) for j in (0, 1)]
-    out['stride_frequency_hz'] = analysis.stride_frequency(t, angles[:, 0])
-    out['forward_share'] = {'right_hip': tr[0].extension, 'left_hip': tr[1].extension}
-    out['flexion_share'] = {'right_hip': tr[0].flexion, 'left_hip': tr[1].flexion}
-    out['phase_difference'] = analysis.phase_difference(t, angles[:, 0], angles[:, 1])
-    out['strides'] = int(len(strides(t, angles)[0]))
-    return out
+    return {'stride_frequency_hz': st.frequency,
+            'forward_share': {'right_hip': tr[0].extension, 'left_hip': tr[1].extension},
+            'flexion_share': {'right_hip': tr[0].flexion, 'left_hip': tr[1].flexion},
+            'phase_difference': analysis.phase_difference(t, angles[:, 0], angles[:, 1]),
+            'strides': len(st), 'strides_left_out': st.dropped}
+
+
+class _Reference:
+    """A reference stream to sample at shifted times, knowing where its gaps are."""
+
+    def __init__(self, t, angles):
+        self.t = np.asarray(t, float)
+        self.angles = np.asarray(angles, float)
+        g = np.nonzero(np.diff(self.t) > gap_threshold(self.t))[0]
+        self.gap_from, self.gap_to = self.t[g], self.t[g + 1]
+
+    def valid(self, tt):
+        """Return which times ``tt`` the reference covers (inside, not in a gap)."""
+        ok = (tt >= self.t[0]) & (tt <= self.t[-1])
+        for a, b in zip(self.gap_from, self.gap_to):
+            ok &= ~((tt > a) & (tt < b))
+        return ok
+
+    def at(self, tt, joints=range(4)):
+        return np.stack([np.interp(tt, self.t, self.angles[:, j]) for j in joints], axis=-1)
+
+
+def _best_lag(ref: _Reference, tm, hips, max_lag):
+    """Return the lag (s) within +-max_lag that best matches ``hips`` at times ``tm``."""
+    def cost(lags):
+        tt = tm[None, :] + lags[:, None]
+        ok = ref.valid(tt)
+        d = ref.at(tt, (0, 1)) - hips[None, :, :]
+        cover = ok.sum(axis=1)
+        c = np.where(ok[..., None], d * d, 0.0).sum(axis=(1, 2)) / np.maximum(cover, 1)
+        # A lag covering less than half of what the best-covering one covers does not count
+        # (an edge of the reference is not a better match).
+        return np.where((cover > 0) & (cover >= 0.5 * cover.max()), c, np.inf)
+
+    n = int(max_lag / LAG_STEP)
+    lags = LAG_STEP * np.arange(-n, n + 1)
+    c = cost(lags)
+    if not np.isfinite(c).any():
+        return None
+    best = float(lags[int(np.argmin(c))])
+    fine = best + FINE_LAG_STEP * np.arange(-50, 51)
+    return float(fine[int(np.argmin(cost(fine)))])
+
+
+def _no_overlap(t_ref, t_meas):
+    return ValueError(f'the reference ({t_ref[0]:.3f} .. {t_ref[-1]:.3f} s) and the measured '
+                      f'stream ({t_meas[0]:.3f} .. {t_meas[-1]:.3f} s) do not overlap in time: '
+                      'are they stamped on the same clock?')
 
 
 def per_stride(t_ref, ref, t_meas, meas) -> Dict[str, object]:
-    """Errors of stride pairs aligned at phase 0 (see the module); also returns the pairs."""
-    s_ref, start_ref = strides(t_ref, ref)
-    s_meas, start_meas = strides(t_meas, meas)
-    period = float(np.median(np.diff(start_meas))) if len(start_meas) > 1 else 1.0
-    diffs = []
-    for i, t0 in enumerate(start_meas):
-        j = int(np.argmin(np.abs(start_ref - t0)))
-        if abs(start_ref[j] - t0) <= 0.5 * period:
-            diffs.append(s_ref[j] - s_meas[i])
+    """Errors with one lag per measured stride (see the module); also the differences."""
+    t_meas, meas = np.asarray(t_meas, float), np.asarray(meas, float)
+    r = _Reference(t_ref, ref)
+    st = strides(t_meas, meas, min_strides=MIN_STRIDES)
+    max_lag = 0.5 / st.frequency
+    diffs, lags, skipped = [], [], 0
+    for p0, d in zip(st.starts, st.durations):
+        m = (t_meas >= p0) & (t_meas < p0 + d)
+        tm = t_meas[m]
+        lag = _best_lag(r, tm, meas[m][:, :2], max_lag)
+        if lag is None or not r.valid(tm + lag).all():
+            skipped += 1
+            continue
+        diffs.append(r.at(tm + lag) - meas[m])
+        lags.append(lag)
     if not diffs:
-        raise ValueError('the reference and the measured streams do not overlap in time')
-    d = np.array(diffs)
-    return {'rms': _per_joint(np.sqrt(np.mean(d ** 2, axis=(0, 1)))),
-            'max_abs': _per_joint(np.abs(d).max(axis=(0, 1))),
-            'strides': len(d), 'differences': d}
-
-
-def _lag_cost(t_ref, ref, t_meas, meas, lag):
-    tt = t_meas + lag
-    m = (tt >= t_ref[0]) & (tt <= t_ref[-1])
-    # At least half of the shorter stream must overlap.
-    if not m.any() or (tt[m][-1] - tt[m][0]) < 0.5 * min(np.ptp(t_ref), np.ptp(t_meas)):
-        return np.inf, m, None
-    r = np.column_stack([np.interp(tt[m], t_ref, ref[:, j]) for j in range(4)])
-    d = r - meas[m]
-    return float(np.mean(d[:, :2] ** 2)), m, d
+        raise _no_overlap(r.t, t_meas)
+    dd = np.concatenate(diffs)
+    return {'rms': _per_joint(np.sqrt(np.mean(dd ** 2, axis=0))),
+            'max_abs': _per_joint(np.abs(dd).max(axis=0)), 'strides': len(diffs),
+            'strides_skipped': skipped, 'lag_median_s': float(np.median(lags)),
+            'lag_spread_s': float(np.percentile(lags, 90) - np.percentile(lags, 10)),
+            'differences': dd}
 
 
 def single_lag(t_ref, ref, t_meas, meas, max_lag: Optional[float] = None) -> Dict[str, object]:
@@ -82,43 +135,35 @@ def single_lag(t_ref, ref, t_meas, meas, max_lag: Optional[float] = None) -> Dic
 
     ``max_lag`` defaults to half the measured stride period.
     """
-    t_ref, ref = np.asarray(t_ref, float), np.asarray(ref, float)
     t_meas, meas = np.asarray(t_meas, float), np.asarray(meas, float)
+    r = _Reference(t_ref, ref)
     if max_lag is None:
-        max_lag = 0.5 / analysis.stride_frequency(t_meas, meas[:, 0])
-    n = int(max_lag / LAG_STEP)
-    lags = LAG_STEP * np.arange(-n, n + 1)
-    costs = [_lag_cost(t_ref, ref, t_meas, meas, lag)[0] for lag in lags]
-    best = float(lags[int(np.argmin(costs))])
-    fine = best + FINE_LAG_STEP * np.arange(-50, 51)
-    costs = [_lag_cost(t_ref, ref, t_meas, meas, lag)[0] for lag in fine]
-    best = float(fine[int(np.argmin(costs))])
-    cost, m, d = _lag_cost(t_ref, ref, t_meas, meas, best)
-    if d is None:
-        raise ValueError('the reference and the measured streams do not overlap in time')
-    return {'lag_s': best, 'rms': _per_joint(np.sqrt(np.mean(d ** 2, axis=0))),
+        max_lag = 0.5 / strides(t_meas, meas, min_strides=MIN_STRIDES).frequency
+    lag = _best_lag(r, t_meas, meas[:, :2], max_lag)
+    if lag is None:
+        raise _no_overlap(r.t, t_meas)
+    m = r.valid(t_meas + lag)
+    d = r.at(t_meas[m] + lag) - meas[m]
+    return {'lag_s': lag, 'rms': _per_joint(np.sqrt(np.mean(d ** 2, axis=0))),
             'max_abs': _per_joint(np.abs(d).max(axis=0)), 'samples': int(m.sum()),
-            'differences': d, 'times': t_meas[m]}
+            'samples_left_out': int((~m).sum()), 'differences': d, 'times': t_meas[m]}
 
 
 def evaluate(t_ref, ref, t_meas, meas) -> Dict[str, object]:
     """
     Compare a reference stream with a measured one (times s, angles (n, 4) deg).
 
-    Returns a dict: ``per_stride``, ``single_lag`` and ``mean_stride`` errors (RMS, max per
-    joint, deg; the strides or samples they use) and the ``reference`` and ``measured``
-    stream statistics of :func:`stream_stats`.  Arrays of differences are under keys that
-    :func:`summary` leaves out of JSON.
+    Returns a dict: ``per_stride`` and ``single_lag`` errors (RMS, max per joint, deg; the
+    strides or samples they use and leave out), the mean strides (``mean_stride``) and the
+    ``reference`` and ``measured`` stream statistics of :func:`stream_stats`.  Arrays are
+    under keys that :func:`summary` leaves out of JSON.
     """
     ps = per_stride(t_ref, ref, t_meas, meas)
     sl = single_lag(t_ref, ref, t_meas, meas)
-    m_ref = strides(t_ref, ref)[0].mean(axis=0)
-    m_meas = strides(t_meas, meas)[0].mean(axis=0)
-    d = m_ref - m_meas
+    m_ref = strides(t_ref, ref, min_strides=MIN_STRIDES).samples.mean(axis=0)
+    m_meas = strides(t_meas, meas, min_strides=MIN_STRIDES).samples.mean(axis=0)
     return {'per_stride': ps, 'single_lag': sl,
-            'mean_stride': {'rms': _per_joint(np.sqrt(np.mean(d ** 2, axis=0))),
-                            'max_abs': _per_joint(np.abs(d).max(axis=0)),
-                            'mean_reference': m_ref, 'mean_measured': m_meas},
+            'mean_stride': {'mean_reference': m_ref, 'mean_measured': m_meas},
             'reference': stream_stats(t_ref, ref), 'measured': stream_stats(t_meas, meas)}
 
 

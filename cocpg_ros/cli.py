@@ -238,8 +238,14 @@ def _fit(args) -> int:
           f'{p.omega:.4f} Hz, a {p.a:.3f}, b {p.b:.3f}, c {p.c:.3f}, sigma {p.sigma:.3f}, '
           f'k {p.k:.3f}, d11 {p.d11:.4f}, d22 {p.d22:.4f}, p1 {p.p1:.2f} deg, p3 {p.p3:.2f} '
           f'deg, theta {p.theta:.3f}; {legs[model.map.asymmetric]}')
+    adj = model.adjustments
+    for note in adj.clipped:
+        print(f"warning: kept inside the node's ranges: {note}", file=sys.stderr)
+    if adj.at_bounds:
+        print('note: at the edge of their search range (the data may want more): '
+              + '; '.join(adj.at_bounds))
     print(f'{"fit quality (deg)":22s}' + ''.join(f'{j:>12s}' for j in JOINTS))
-    for align in ('per_stride', 'single_lag', 'mean_stride'):
+    for align in ('per_stride', 'single_lag'):
         for stat in ('rms', 'max_abs'):
             vals = quality[align][stat]
             tag = f'{align.replace("_", " ")} {"RMS" if stat == "rms" else "max"}'

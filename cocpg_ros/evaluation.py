@@ -110,21 +110,30 @@ def format_table(result) -> str:
                 vals = res[align][stat]
                 tag = f'{name} {label} {"RMS" if stat == "rms" else "max"}'
                 lines.append(f'{tag:28s}' + ''.join(f'{vals[j]:12.2f}' for j in JOINTS))
-        sl = res['single_lag']
-        lines.append(f'{"":28s}({res["per_stride"]["strides"]} stride pairs; single lag '
-                     f'{1000 * sl["lag_s"]:+.1f} ms over {sl["samples"]} samples)')
+        sl, ps = res['single_lag'], res['per_stride']
+        skipped = f', {ps["strides_skipped"]} skipped' if ps['strides_skipped'] else ''
+        left = (f', {sl["samples_left_out"]} left out (reference gaps or ends)'
+                if sl['samples_left_out'] else '')
+        lines.append(f'{"":28s}({ps["strides"]} strides{skipped}, lag per stride median '
+                     f'{1000 * ps["lag_median_s"]:+.1f} ms, 10-90 % spread '
+                     f'{1000 * ps["lag_spread_s"]:.1f} ms; single lag '
+                     f'{1000 * sl["lag_s"]:+.1f} ms over {sl["samples"]} samples{left})')
     lines.append('')
     lines.append(f'{"stream":10s}{"stride freq (Hz)":>18s}{"forward share R/L (%)":>24s}'
-                 f'{"L/R phase":>11s}{"strides":>9s}')
+                 f'{"L/R phase":>11s}{"strides":>9s}{"left out":>10s}')
     rows = [('measured', result['measured'])] + [
         (name, res['reference']) for name, res in result['models'].items()]
     for name, s in rows:
         fs = s['forward_share']
         lines.append(f'{name:10s}{s["stride_frequency_hz"]:18.4f}'
                      f'{100 * fs["right_hip"]:13.1f} / {100 * fs["left_hip"]:4.1f}'
-                     f'{s["phase_difference"]:15.3f}{s["strides"]:9d}')
-    lines.append('forward share: the hip extension share of the stride (docs/RESULTS.md); '
-                 'phase: how far the left hip follows the right (0.5 = anti-phase)')
+                     f'{s["phase_difference"]:15.3f}{s["strides"]:9d}'
+                     f'{s["strides_left_out"]:10d}')
+    lines.append('per stride: each measured stride against the reference at the lag that '
+                 'fits that stride best; single lag: one lag for the run (docs/RESULTS.md)')
+    lines.append('forward share: the hip extension share of the stride; phase: how far the '
+                 'left hip follows the right (0.5 = anti-phase); stride freq: one over the '
+                 'median stride; left out: pauses, gaps, outlier strides')
     return '\n'.join(lines)
 
 
@@ -174,8 +183,8 @@ def plot_evaluation(result, path: str) -> None:
             lag = r['single_lag']['lag_s']
             y = np.interp(t_m[window] + lag, r['t_reference'], r['reference_angles'][:, j])
             ax.plot(t_m[window] - t0, y - meas[window, j], color=colors.get(name),
-                    label=f'{name} - measured (per-stride max '
-                    f'{r["per_stride"]["max_abs"][JOINTS[j]]:.1f} deg)')
+                    label=f'{name} - measured (single-lag max over the run '
+                    f'{r["single_lag"]["max_abs"][JOINTS[j]]:.1f} deg)')
         ax.axhline(0.0, color='0.6', lw=0.8)
         ax.set_xlabel('time (s)')
         ax.set_ylabel(f'{joint} error (deg)')
@@ -195,6 +204,19 @@ def write_json(result, path: str) -> None:
         f.write('\n')
 
 
+def yaml_float(value: float) -> str:
+    """
+    Return ``value`` as a YAML float that YAML 1.1 readers (PyYAML, ROS) read back exactly.
+
+    ``repr`` writes ``3e-05``, which YAML 1.1 reads as a string: the mantissa needs a point.
+    """
+    text = repr(float(value))
+    if 'e' in text and '.' not in text.split('e')[0]:
+        mantissa, exponent = text.split('e')
+        text = f'{mantissa}.0e{exponent}'
+    return text
+
+
 def write_params_file(params: CocpgParams, path: str, comment: str = '') -> None:
     """Write ``params`` as a ROS params file for node ``cocpg`` (every model parameter)."""
     lines = ['# COCPG parameters written by cocpg fit ' +
@@ -203,7 +225,7 @@ def write_params_file(params: CocpgParams, path: str, comment: str = '') -> None
     lines += ['cocpg:', '  ros__parameters:']
     values = params.as_dict()
     for spec in PARAM_SPECS:
-        lines.append(f'    {spec.name}: {values[spec.name]!r}    # {spec.unit}')
+        lines.append(f'    {spec.name}: {yaml_float(values[spec.name])}    # {spec.unit}')
     with open(path, 'w', encoding='utf-8') as f:
         f.write('\n'.join(lines) + '\n')
 

@@ -59,7 +59,7 @@ def _distance(x1, x2, shape=PAPER_SHAPE):
 
 def time_ratio_against_b(plt, out: str) -> Dict[str, object]:
     """Measure the hip extension share of the coupled generator against b."""
-    bs = [-200, -100, -35, -25, -15, -5, 0, 5, 15, 25, 35, 100, 200]
+    bs = [-200, -100, -50, -35, -25, -15, -5, 0, 5, 15, 25, 35, 50, 100, 200]
     rows = []
     for b in bs:
         p = DEFAULT.replace(b=float(b))
@@ -244,7 +244,11 @@ def _md(res) -> str:
     L += [f'| {r["b"]} | {100 * r["extension_share"]:.1f} % | {100 * r["flexion_share"]:.1f} % |'
           for r in res['time_ratio']['rows']]
     s = res['single']
-    L += ['', 'Paper: time ratios of 38-62 % achievable; 60 % at its Figure 11 values.', '',
+    share = {r['b']: r['extension_share'] for r in res['time_ratio']['rows']}
+    L += ['', f'From b = -50 to b = 50 the extension share rises by '
+          f'{100 * (share[50] - share[-50]):.1f} points (paper, Figure 3, with a = 5 and '
+          'c = -4: "increases by 24 %"). Paper: time ratios of 38-62 % achievable; 60 % at '
+          'its Figure 11 values.', '',
           '## Section 3.1: initial conditions, pulse, convergence (figure section3_1.png)', '',
           '| initial (x1, x2) | distance to the cycle after 30 ms (model units) | finite | '
           'guard events |', '| --- | --- | --- | --- |']
@@ -274,20 +278,22 @@ def _md(res) -> str:
           for r in w['P']]
     L += ['', '## Section 4: COCPG against the Rayleigh CPG on the shipped recordings', '',
           'Both fitted to the recording by the same procedure (cocpg_core/fit.py); errors in '
-          'deg after per-stride alignment (strides cut at the right hip maximum) and after '
-          'one lag for the whole run; forward share = hip extension share.', '',
+          'deg per stride (each measured stride against the model at the lag that fits that '
+          'stride best) and, last two columns, after one lag for the whole run; forward '
+          'share = hip extension share.', '',
           '| recording | model | hip RMS R/L | hip max R/L | knee RMS R/L | knee max R/L | '
-          'hip RMS R/L, single lag | forward share R/L | stride freq (Hz) | strides |',
-          '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
+          'forward share R/L | stride freq (Hz) | strides | hip RMS R/L, single lag | '
+          'hip max R/L, single lag |',
+          '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
     for row in res['section4']:
         name = os.path.basename(os.path.normpath(row['bag']))
         if 'error' in row:
-            L.append(f'| {name} | - | {row["error"]} | | | | | | | |')
+            L.append(f'| {name} | - | {row["error"]} | | | | | | | | |')
             continue
         m = row['measured']
-        L.append(f'| {name} | measured | | | | | | {100 * m["forward_share"]["right_hip"]:.1f} '
+        L.append(f'| {name} | measured | | | | | {100 * m["forward_share"]["right_hip"]:.1f} '
                  f'/ {100 * m["forward_share"]["left_hip"]:.1f} % | '
-                 f'{m["stride_frequency_hz"]:.4f} | {m["strides"]} |')
+                 f'{m["stride_frequency_hz"]:.4f} | {m["strides"]} | | |')
         for model, r in row['models'].items():
             ps, sl, st = r['per_stride'], r['single_lag'], r['reference']
             L.append(
@@ -295,10 +301,11 @@ def _md(res) -> str:
                 f' | {ps["max_abs"]["right_hip"]:.2f} / {ps["max_abs"]["left_hip"]:.2f} | '
                 f'{ps["rms"]["right_knee"]:.2f} / {ps["rms"]["left_knee"]:.2f} | '
                 f'{ps["max_abs"]["right_knee"]:.2f} / {ps["max_abs"]["left_knee"]:.2f} | '
-                f'{sl["rms"]["right_hip"]:.2f} / {sl["rms"]["left_hip"]:.2f} | '
                 f'{100 * st["forward_share"]["right_hip"]:.1f} / '
                 f'{100 * st["forward_share"]["left_hip"]:.1f} % | '
-                f'{st["stride_frequency_hz"]:.4f} | {ps["strides"]} |')
+                f'{st["stride_frequency_hz"]:.4f} | {ps["strides"]} | '
+                f'{sl["rms"]["right_hip"]:.2f} / {sl["rms"]["left_hip"]:.2f} | '
+                f'{sl["max_abs"]["right_hip"]:.2f} / {sl["max_abs"]["left_hip"]:.2f} |')
     L += ['', 'Paper (Section 4): hip max error about 5 deg (COCPG) and 15 deg (ROCPG); forward '
           'share 60 % (COCPG) and 50 % (ROCPG); knee max error about 15 deg.', '']
     return '\n'.join(L)

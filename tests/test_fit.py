@@ -11,7 +11,7 @@ from cocpg_core import analysis
 from cocpg_core.batch import locked_cycles
 from cocpg_core.cycle import compute_locked_cycle
 from cocpg_core.evaluate import evaluate, per_stride, single_lag, stream_stats
-from cocpg_core.fit import fit_cocpg, fit_rayleigh, from_params
+from cocpg_core.fit import _into_ranges, fit_cocpg, fit_rayleigh, from_params, legs_differ
 from cocpg_core.model import joint_angles
 from cocpg_core.params import CocpgParams
 from cocpg_core.rayleigh import PAPER, rayleigh_cycles
@@ -47,7 +47,7 @@ T = np.arange(0.0, 30.0, 0.005)
 def test_identical_streams_have_no_error_and_zero_lag():
     g = synthetic_gait(T)
     res = evaluate(T, g, T, g)
-    for align in ('per_stride', 'single_lag', 'mean_stride'):
+    for align in ('per_stride', 'single_lag'):
         assert max(res[align]['rms'].values()) < 1e-9
         assert max(res[align]['max_abs'].values()) < 1e-9
     assert abs(res['single_lag']['lag_s']) < 1e-9
@@ -91,8 +91,42 @@ def test_a_known_time_ratio_phase_and_frequency_are_measured(rise):
 
 def test_streams_that_do_not_overlap_are_refused():
     g = synthetic_gait(T)
-    with pytest.raises(ValueError, match='overlap'):
+    with pytest.raises(ValueError, match='same clock'):
         per_stride(T + 1000.0, g, T, g)
+
+
+def test_noise_on_the_measured_stream_counts_as_its_own_size():
+    """Noise on a flat hip peak must not move the strides' phase 0 (and inflate errors)."""
+    g = synthetic_gait(T)
+    noisy = g + np.random.default_rng(3).normal(0.0, 0.5, g.shape)
+    ps = per_stride(T, g, T, noisy)
+    for j in ps['rms'].values():
+        assert j == pytest.approx(0.5, rel=0.1)
+    assert abs(ps['lag_median_s']) < 0.002
+
+
+def test_a_pause_and_a_gap_are_left_out_and_counted():
+    g = synthetic_gait(T)
+    # The wearer stands still for 6 s in the middle of the run.
+    t_p = np.concatenate([T[T < 10.0], np.arange(10.0, 16.0, 0.005), T[T >= 10.0] + 6.0])
+    walk = synthetic_gait(T)
+    stand = np.repeat(walk[np.searchsorted(T, 10.0) - 1][None, :], int(round(6 / 0.005)), 0)
+    g_p = np.concatenate([walk[T < 10.0], stand, walk[T >= 10.0]])
+    s = stream_stats(t_p, g_p)
+    assert s['strides_left_out'] >= 1
+    assert s['stride_frequency_hz'] == pytest.approx(F, rel=0.01)
+    # The reference loses 3 s of messages: strides over the gap are skipped, not bridged.
+    keep = (T < 12.0) | (T > 15.0)
+    ps = per_stride(T[keep], g[keep], T, g)
+    assert ps['strides_skipped'] >= 2 and max(ps['rms'].values()) < 1e-6
+    sl = single_lag(T[keep], g[keep], T, g)
+    assert sl['samples_left_out'] >= 500 and max(sl['rms'].values()) < 1e-6
+
+
+def test_too_few_strides_are_refused_with_the_count():
+    t = np.arange(0.0, 3.5, 0.005)
+    with pytest.raises(ValueError, match=r'need at least 5 complete strides .*found [0-3]$'):
+        stream_stats(t, synthetic_gait(t))
 
 
 def test_batched_cycles_agree_with_the_scalar_calibration():
@@ -144,7 +178,7 @@ def test_fit_recovers_the_gait_of_known_parameters(fitted):
     for name, tol in (('a', 0.8), ('b', 3.0), ('c', 1.2), ('d11', 0.015), ('d22', 0.004)):
         assert abs(getattr(p, name) - getattr(TRUE, name)) < tol, name
     assert res.map.asymmetric == (False, False)
-    assert p.gains == (1.0,) * 4
+    assert p.gains[:2] == (1.0, 1.0) and p.gains[2] == p.gains[3]  # one knee gain for both
     # The fitted parameters run in the generator and give the recording back.
     again = simulate(p, 10.0, 200.0)
     ev = evaluate(again.t, again.angles, sim.t, sim.angles)
@@ -172,11 +206,30 @@ def test_the_fit_never_leaves_the_parameter_ranges_and_refuses_a_non_walking_rat
         fit_cocpg(t, slow)
     # A gait beyond the generator's amplitude (hips swinging 360 deg): refused, saying why.
     big = synthetic_gait(T, amp=(180.0, 180.0, 150.0, 150.0))
-    with pytest.raises(ValueError, match='swings the hips 360 / 360 deg'):
+    with pytest.raises(ValueError, match='swings the hips 360 / 360 deg .* reaches 1.2 to 109'):
         fit_cocpg(T, big)
     # A large but reachable one: a valid parameter set, at the edge of the range if need be.
     res = fit_cocpg(T, synthetic_gait(T, amp=(45.0, 45.0, 50.0, 50.0)))
     CocpgParams(**res.params.as_dict())
+
+
+@pytest.mark.parametrize('offset, differ', [(0.5, False), (1.5, True), (5.0, True)])
+def test_legs_differ_by_a_sensor_offset_on_one_knee(offset, differ):
+    g = synthetic_gait(T)
+    g[:, 3] += offset
+    target = fit_cocpg.__globals__['measured_target'](T, g)[0]
+    assert legs_differ(target) == (False, differ)
+
+
+def test_out_of_range_offsets_move_to_the_legs_and_clipping_is_reported():
+    values = dict(CocpgParams().as_dict(), p1=60.0, d22=5.0)
+    out, adj = _into_ranges(values)
+    assert out['p1'] == 45.0
+    assert out['right_hip_offset'] == out['left_hip_offset'] == 15.0
+    assert out['d22'] == 2.0
+    assert any(c.startswith('p1 60 -> 45') for c in adj.clipped)
+    assert any(c.startswith('d22 5 -> 2') for c in adj.clipped)
+    CocpgParams(**out)
 
 
 def test_rayleigh_baseline_is_fitted_by_the_same_procedure(fitted):
@@ -184,6 +237,8 @@ def test_rayleigh_baseline_is_fitted_by_the_same_procedure(fitted):
     ray = fit_rayleigh(sim.t, sim.angles)
     assert ray.omega == pytest.approx(cocpg.omega)
     assert ray.evaluations >= 7
+    # Its symmetric wave is best placed off the wearer's peak: the phase offset is fitted.
+    assert ray.phase_shift != 0.0 and cocpg.phase_shift == 0.0
     # Its time ratio stays at 50 % whatever the data: COCPG's 1 - rise is out of its reach.
     g = ray.stream(sim.t, 0.0)
     assert analysis.time_ratio(sim.t, g[:, 0]).extension == pytest.approx(0.5, abs=0.01)
