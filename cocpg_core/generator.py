@@ -1,5 +1,6 @@
 """A COCPG stepped at a fixed rate in real time: what the node and the simulator share."""
 
+import copy
 import math
 from typing import Iterable, Optional, Sequence, Tuple
 
@@ -8,7 +9,7 @@ import numpy as np
 from .cycle import locked_cycle
 from .integrate import make_rk4_step
 from .model import joint_angles, joint_velocities, STATE_LIMIT
-from .params import CocpgParams
+from .params import check_value, CocpgParams
 
 RATE_MIN_HZ = 1.0      # lowest stepping rate accepted (Hz)
 RATE_MAX_HZ = 100000.0  # highest stepping rate accepted (Hz)
@@ -101,9 +102,18 @@ class Generator:
         """
         Change only the stride frequency (Hz), keeping the state: the fast path for ramps.
 
-        ``omega`` must lie in the validated range; it is checked through ``CocpgParams``.
+        ``omega`` must lie in the validated range (``check_value``).  Only omega and the
+        step size change, so this is cheap enough for every tick of a ramp or of the sync.
         """
-        self.set_params(self._params.replace(omega=omega))
+        p = self._params
+        if omega == p.omega:
+            return
+        new = copy.copy(p)
+        object.__setattr__(new, 'omega', check_value('omega', omega))  # frozen dataclass
+        self._params = new
+        h = new.omega * self.cycle.period * self.dt
+        self.substeps = self.cycle.substeps(h)
+        self.h = h / self.substeps
 
     def step(self) -> bool:
         """

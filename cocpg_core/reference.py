@@ -22,7 +22,7 @@ from typing import List, Optional, Sequence, Tuple
 
 from .generator import Generator
 from .model import KNEE_GAIN, KNEE_HIP_MIX
-from .params import CocpgParams
+from .params import CocpgParams, SPECS
 
 JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta')
@@ -105,6 +105,60 @@ DEFAULT_LIMITS = Limits(
 DEFAULT_STANDING_POSE = (0.0, 0.0, 2.0, 2.0)
 
 
+class OmegaSteer:
+    """
+    omega as the sync steers it: a base frequency plus a bounded phase-correcting offset.
+
+    Each sample omega moves towards ``base + debt / tau`` (``tau`` =
+    ``CORRECTION_STRIDES / base`` s), the offset capped at ``max_offset * base``, by at most
+    ``max_rate * dt``, within ``[omega_min, omega_max]``; the phase the generator gains on
+    ``base`` is taken off ``debt``.  So omega is continuous and the phase C1.
+    """
+
+    CORRECTION_STRIDES = 0.25
+
+    def __init__(self):
+        self.base = self.debt = 0.0
+        self.omega_min, self.omega_max = SPECS['omega'].low, SPECS['omega'].high
+        self.max_rate = self.max_offset = 0.0
+
+    def retarget(self, base, debt, omega_min, omega_max, max_rate, max_offset) -> None:
+        """Set the target; every argument is checked (ValueError names the bad one)."""
+        lo, hi = SPECS['omega'].low, SPECS['omega'].high
+        values = {'base': base, 'debt': debt, 'omega_min': omega_min, 'omega_max': omega_max,
+                  'max_rate': max_rate, 'max_offset': max_offset}
+        for name, v in values.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ValueError(f'steer_omega: {name} must be a finite number, got {v!r}')
+        if not lo <= omega_min < omega_max <= hi:
+            raise ValueError(f'steer_omega: need {lo:g} <= omega_min < omega_max <= {hi:g} '
+                             f'Hz, got {omega_min:g}, {omega_max:g}')
+        if not omega_min <= base <= omega_max:
+            raise ValueError(f'steer_omega: base {base:g} Hz outside [{omega_min:g}, '
+                             f'{omega_max:g}] Hz')
+        if not (max_rate > 0.0 and 0.0 <= max_offset <= 1.0 and abs(debt) <= 1.0):
+            raise ValueError('steer_omega: need max_rate > 0, max_offset in [0, 1] and '
+                             '|debt| <= 1 stride')
+        self.base, self.debt = float(base), float(debt)
+        self.omega_min, self.omega_max = float(omega_min), float(omega_max)
+        self.max_rate, self.max_offset = float(max_rate), float(max_offset)
+
+    def advance(self, omega: float, dt: float) -> float:
+        """Return omega one sample of ``dt`` s after ``omega``; pay the debt."""
+        base = self.base
+        off = self.debt * base / self.CORRECTION_STRIDES
+        cap = self.max_offset * base
+        off = cap if off > cap else (-cap if off < -cap else off)
+        step = self.max_rate * dt
+        d = base + off - omega
+        d = step if d > step else (-step if d < -step else d)
+        omega += d
+        omega = self.omega_max if omega > self.omega_max else (
+            self.omega_min if omega < self.omega_min else omega)
+        self.debt -= (omega - base) * dt
+        return omega
+
+
 class _Fade:
     """
     A cross-fade of the source weights towards the last source.
@@ -176,6 +230,7 @@ class Reference:
         self._map_from = dict(self._map)
         self._map_to = dict(self._map)
         self._ramp_ticks = self._ramp_len = 0
+        self._steer: Optional[OmegaSteer] = None  # omega steered by the sync, if any
         # Output state (rad, rad/s).
         pose = [v * DEG for v in self.standing_pose]
         self.position = [min(max(p, lo), hi) for p, lo, hi in
@@ -272,6 +327,39 @@ class Reference:
         # no weight, so the gait pauses while standing.
         self._add_source(self._gait if enabled else None)
 
+    def steer_omega(self, base: float, debt: float, omega_min: float, omega_max: float,
+                    max_rate: float, max_offset: float) -> None:
+        """
+        Let the sync steer omega (Hz) from now on, instead of the ``omega`` parameter.
+
+        omega moves towards ``base`` plus a temporary offset that adds ``debt`` strides of
+        phase (:class:`OmegaSteer`), at no more than ``max_rate`` Hz/s, the offset within
+        ``max_offset * base``, omega within ``[omega_min, omega_max]``.  Each call replaces
+        the previous target and debt.  Raises ValueError for values out of range.
+        """
+        if self._steer is None:
+            self._steer = OmegaSteer()
+        self._steer.retarget(base, debt, omega_min, omega_max, max_rate, max_offset)
+
+    def release_omega(self) -> None:
+        """End the steering: omega ramps back to its parameter over ``transition_time``."""
+        if self._steer is None:
+            return
+        self._steer = None
+        self._omega_from, self._omega_to = self._omega, self.params.omega
+        self._map_from = dict(self._map)
+        self._ramp_ticks, self._ramp_len = 0, self._transition_ticks
+
+    @property
+    def omega(self) -> float:
+        """Return the stride frequency in force (Hz), during a ramp or steering too."""
+        return self._omega
+
+    @property
+    def steering(self) -> Optional['OmegaSteer']:
+        """Return the sync's omega steering, or None when omega follows its parameter."""
+        return self._steer
+
     # -- the sample ------------------------------------------------------------------------
 
     @property
@@ -285,6 +373,7 @@ class Reference:
         return self._fade is not None or self._ramp_ticks < self._ramp_len
 
     def _advance_ramps(self) -> None:
+        omega = self._omega
         if self._ramp_ticks < self._ramp_len:
             self._ramp_ticks += 1
             u = self._ramp_ticks / self._ramp_len
@@ -292,6 +381,8 @@ class Reference:
             s = smootherstep(u)
             for n in MAP_NAMES:
                 self._map[n] = self._map_from[n] + (self._map_to[n] - self._map_from[n]) * s
+        if self._steer is not None:  # the sync owns omega; the output map still ramps
+            self._omega = self._steer.advance(omega, self.dt)
 
     def _angles_deg(self, gen: Optional[Generator]):
         if gen is None:
