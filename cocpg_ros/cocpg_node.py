@@ -5,8 +5,10 @@ cocpg_node: fixed-rate JointState references from the COCPG, retuned live.
 
 Interface (docs/NODE.md):
   publishes ``~/reference`` (sensor_msgs/JointState, rad, rad/s), ``~/phase``
-  (std_msgs/Float64), ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz) and,
-  with ``publish_forward_command``, ``~/commands`` (std_msgs/Float64MultiArray);
+  (std_msgs/Float64), ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz),
+  ``~/sync`` (std_msgs/Float64MultiArray) and, with ``publish_forward_command``,
+  ``~/commands`` (std_msgs/Float64MultiArray); with ``sync.enabled`` subscribes to
+  ``/daq/joint_states`` (sensor_msgs/JointState; cocpg_ros/sync_wiring.py);
   services ``~/reset_phase``, ``~/perturb`` (std_srvs/Trigger), ``~/enable``
   (std_srvs/SetBool).
 
@@ -31,6 +33,7 @@ from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,
                                   Reference)
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.ros_params import descriptor as _descriptor
+from cocpg_ros.sync_wiring import SyncWiring
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -82,7 +85,8 @@ class CocpgNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._double_names = {s.name for s in PARAM_SPECS} | {'transition_time'}
+        self._double_names = ({s.name for s in PARAM_SPECS} | {'transition_time'}
+                              | SyncWiring.DOUBLE_NAMES)
         self._array_names = set(DOUBLE_ARRAYS)
         self._accept_integer_overrides()
         self._declare()
@@ -96,6 +100,7 @@ class CocpgNode(Node):
                               enabled=bool(self.get_parameter('start_enabled').value))
         self._perturbation = cfg['perturbation']
         self._pending = None
+        self._sync = SyncWiring(self, self._lock, self._ref, cfg['sync'])
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
@@ -163,6 +168,7 @@ class CocpgNode(Node):
         d('start_enabled', True, _descriptor(
             'start walking (blending in from the standing pose) instead of standing; '
             'read-only', read_only=True))
+        SyncWiring.declare(self)
 
     def _check_overrides(self):
         overrides = getattr(self, '_parameter_overrides', {}) or {}
@@ -212,9 +218,17 @@ class CocpgNode(Node):
         except RuntimeError as e:
             raise ConfigError(f'shape {dict(zip(SHAPE_NAMES, params.shape))} gives no '
                               f'locked gait: {e}') from None
+        try:
+            sync = SyncWiring.config_from(value, self.joint_names_param())
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
         return {'params': params, 'limits': limits, 'transition_time':
                 float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
-                'perturbation': arrays['perturbation']}
+                'perturbation': arrays['perturbation'], 'sync': sync}
+
+    def joint_names_param(self) -> List[str]:
+        """Return the (read-only) joint names."""
+        return list(self.get_parameter('joint_names').value)
 
     def _calibrate(self, shape) -> None:
         """
@@ -272,6 +286,7 @@ class CocpgNode(Node):
             self._ref.set_transition_time(cfg['transition_time'])
             self._ref.set_params(cfg['params'])
             self._perturbation = cfg['perturbation']
+        self._sync.apply(cfg['sync'])
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{p.name}={p.value}' for p in parameters))
 
@@ -330,6 +345,7 @@ class CocpgNode(Node):
             pos, vel = self._ref.tick()
             phase = self._ref.phase
             fault = self._ref.fault
+            self._sync.history.record(stamp_ns * 1e-9, phase, self._ref.omega)
         if fault and not self._fault_logged:
             self.get_logger().error(f'holding the last safe reference: {fault}')
             self._fault_logged = True
@@ -364,6 +380,9 @@ class CocpgNode(Node):
             warnings.append(f'output limits acted in {lim - lim_prev} samples')
         if loop.running and rate < 0.99 * self.rate_hz and n_prev > 0:
             warnings.append(f'rate {rate:.1f} Hz below {self.rate_hz} Hz')
+        sync_warning = self._sync.warning()
+        if sync_warning:
+            warnings.append(sync_warning)
         if warnings:
             level, message = DiagnosticStatus.WARN, '; '.join(warnings)
         if ref.fault:
@@ -388,6 +407,7 @@ class CocpgNode(Node):
             'omega_hz': f'{ref._omega:.4f}', 'phase': f'{ref.phase:.3f}',
             'samples_published': str(n), 'loop_errors': str(loop.errors),
         }
+        values.update(self._sync.diagnostics())
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()

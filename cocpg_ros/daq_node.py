@@ -92,7 +92,8 @@ class DaqNode(Node):
         d('joint_names', list(JOINTS), _d('joints to replay, in the generator order; '
                                           'read-only', read_only=True))
         d('loop', True, _d('start again at start_offset when the recording ends'))
-        d('speed', 1.0, _d('time scale of the replay: 1.2 plays it 20 % faster', 0.1, 5.0))
+        d('speed', 1.0, _d('time scale of the replay: 1.2 plays it 20 % faster; live: the '
+                           'replay goes on from where it is at the new speed', 0.1, 5.0))
         d('start_offset', 0.0, _d('where the replay starts in the recording (s); applies at '
                                   'start and on ~/restart', 0.0, 1e6))
         d('pot_gain', 1.6, _d('potentiometer gain (V/rad)', 1e-3, 1e3))
@@ -127,7 +128,9 @@ class DaqNode(Node):
         self._rad = rad
         self._contacts = self.rec.contacts
         self._lock = threading.Lock()
-        self._start_ns = None  # stamp at which the replay (re)started
+        self._start_ns = None  # stamp at which the replay (re)started or the speed changed
+        self._tau0 = 0.0  # recording time (s) shown at _start_ns, latency aside
+        self._last_ns = None  # stamp of the last sample
         self._restarted = threading.Event()
         self.finished = False
         self._live = {n: self.get_parameter(n).value for n in LIVE}
@@ -167,6 +170,13 @@ class DaqNode(Node):
     def _post_set(self, params):
         with self._lock:
             for prm in params:
+                if prm.name == 'speed' and self._start_ns is not None and (
+                        self._last_ns is not None):
+                    # Re-anchor so the replay goes on from where it is, at the new speed,
+                    # instead of jumping to where the new speed would have taken it.
+                    lv = self._live
+                    tau = lv['speed'] * (self._last_ns - self._start_ns) * 1e-9 + self._tau0
+                    self._start_ns, self._tau0 = self._last_ns, tau
                 if prm.name in LIVE:
                     self._live[prm.name] = prm.value
             if any(prm.name in ('pot_gain', 'pot_offset', 'noise_std') for prm in params):
@@ -180,15 +190,16 @@ class DaqNode(Node):
     def replay_time(self, stamp_ns: int) -> float:
         """Return the time in the recording (s) that the sample stamped ``stamp_ns`` shows."""
         lv = self._live
-        tau = lv['start_offset'] + lv['speed'] * ((stamp_ns - self._start_ns) * 1e-9
-                                                  - lv['latency'])
+        tau = self._tau0 + lv['speed'] * ((stamp_ns - self._start_ns) * 1e-9 - lv['latency'])
         return max(tau, 0.0)
 
     def _publish_sample(self, stamp_ns: int):
         with self._lock:
             if self._start_ns is None:  # start, or ~/restart: this sample is the first
                 self._start_ns = stamp_ns
+                self._tau0 = self._live['start_offset']
                 self._restarted.set()
+            self._last_ns = stamp_ns
             tau = self.replay_time(stamp_ns)
             end = self._t[-1]
             if tau > end:

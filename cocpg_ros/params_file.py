@@ -16,6 +16,10 @@ NODE_ONLY_PARAMETERS = frozenset({
     'rate_hz', 'joint_names', 'transition_time', 'max_velocity', 'max_acceleration',
     'position_limits', 'perturbation', 'publish_forward_command', 'use_sim_time',
     'start_enabled', 'standing_pose', 'realtime_priority',
+    # The sync with the wearer (cocpg_ros/sync_wiring.py).
+    'sync.enabled', 'sync.joint', 'sync.timeout', 'sync.frequency_gain', 'sync.phase_gain',
+    'sync.omega_min', 'sync.omega_max', 'sync.max_omega_rate', 'sync.max_phase_correction',
+    'sync.phase_offset', 'sync.hysteresis',
 })
 
 

@@ -29,3 +29,17 @@ cocpg:
     perturbation: [1.0, 0.0, 0.0, 0.0]             # model coordinates, added by ~/perturb
     publish_forward_command: false                 # also ~/commands (Float64MultiArray)
     start_enabled: true        # blend from the standing pose into the gait at start
+
+    # Sync with the wearer (docs/NODE.md, "Sync with the wearer"): lock omega and the phase
+    # to the measured hip on /daq/joint_states.  All live; ranges in each descriptor.
+    sync.enabled: false            # follow the wearer (true) or run at omega (false)
+    sync.joint: right_hip          # driving joint: right_hip or left_hip (its max flexion)
+    sync.timeout: 0.2              # s without a valid (or with a frozen) sample: run free
+    sync.frequency_gain: 1.0       # share of the stride-frequency error removed per stride
+    sync.phase_gain: 1.0           # share of the phase error removed after each gait event
+    sync.omega_min: 0.3            # Hz, lowest frequency the sync may set
+    sync.omega_max: 2.0            # Hz, highest
+    sync.max_omega_rate: 2.0       # Hz/s, largest rate of change of omega under sync
+    sync.max_phase_correction: 0.4  # largest temporary frequency offset, share of omega
+    sync.phase_offset: 0.0         # strides: generator phase wanted at the hip maximum
+    sync.hysteresis: 4.0           # deg: swing that confirms a hip maximum

@@ -102,6 +102,8 @@ def test_node_parameters_in_the_params_file_are_the_nodes():
     with open(os.path.join(ROOT, 'config', 'cocpg.yaml')) as f:
         names = set(yaml.safe_load(f)['cocpg']['ros__parameters'])
     assert names - set(SPECS) <= NODE_ONLY_PARAMETERS
+    from cocpg_ros.sync_wiring import SyncWiring
+    assert SyncWiring.NAMES <= NODE_ONLY_PARAMETERS  # the sync's, declared in sync_wiring.py
     src = open(os.path.join(ROOT, 'cocpg_ros', 'cocpg_node.py')).read()
-    for name in NODE_ONLY_PARAMETERS - {'use_sim_time'}:
+    for name in NODE_ONLY_PARAMETERS - {'use_sim_time'} - SyncWiring.NAMES:
         assert f"'{name}'" in src, name

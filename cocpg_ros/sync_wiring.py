@@ -1,0 +1,188 @@
+"""
+The node side of the sync with the wearer (cocpg_core/sync.py): parameters, topics, locking.
+
+With ``sync.enabled`` the node subscribes to the measured joint states (``/daq/joint_states``,
+remappable) and feeds the driving hip (``sync.joint``) to a
+:class:`~cocpg_core.sync.PhaseSync` in the subscription callback (the executor thread); a
+gait event's steering goes to the reference under the node's lock, which the sample thread
+also takes, so the sample thread only records its phase (a few list stores per sample).
+A 10 Hz timer detects dropouts and publishes ``~/sync`` (std_msgs/Float64MultiArray, laid
+out as ``SYNC_FIELDS``); the diagnostics carry the same figures.  Disabling hands omega back
+to the ``omega`` parameter through the reference's ramp.
+"""
+
+import math
+from typing import Callable, Dict, List
+
+from cocpg_core.sync import PhaseHistory, PhaseSync, STATES, SYNC_SPECS, SyncConfig
+from cocpg_ros.gait_io import JOINT_TOPIC
+from cocpg_ros.ros_params import descriptor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+PREFIX = 'sync.'
+CHECK_PERIOD_S = 0.1  # dropout check and ~/sync publication
+# ~/sync data, in this order.  Unknown values (no estimate yet) are -1 (frequency) or 0.
+SYNC_FIELDS = ('omega_hz', 'frequency_estimate_hz', 'phase_error', 'event_stamp_s', 'state')
+
+
+class SyncWiring:
+    """The sync of one :class:`~cocpg_ros.cocpg_node.CocpgNode`."""
+
+    DOUBLE_NAMES = frozenset(PREFIX + s.name for s in SYNC_SPECS)
+    NAMES = DOUBLE_NAMES | {PREFIX + 'enabled', PREFIX + 'joint'}
+
+    @staticmethod
+    def declare(node) -> None:
+        """Declare the ``sync.*`` parameters on ``node``, each with its descriptor."""
+        d = node.declare_parameter
+        d(PREFIX + 'enabled', False, descriptor(
+            'lock omega and the phase to the measured gait on /daq/joint_states (live)'))
+        d(PREFIX + 'joint', 'right_hip', descriptor(
+            'the measured joint that drives the sync: the right or the left hip, by its name '
+            'in joint_names (its maximum flexion is the gait event)'))
+        for s in SYNC_SPECS:
+            d(PREFIX + s.name, s.default, descriptor(f'{s.description} ({s.unit})', lo=s.low,
+                                                     hi=s.high))
+
+    @staticmethod
+    def config_from(value: Callable, joint_names: List[str]) -> dict:
+        """Validate the sync parameters (``value(name)`` gives each); raise ValueError."""
+        cfg = SyncConfig(**{s.name: float(value(PREFIX + s.name)) for s in SYNC_SPECS})
+        joint = value(PREFIX + 'joint')
+        if joint not in joint_names[:2]:
+            raise ValueError(f'sync.joint must be a hip: {joint_names[0]!r} or '
+                             f'{joint_names[1]!r}, got {joint!r}')
+        return {'config': cfg, 'enabled': bool(value(PREFIX + 'enabled')), 'joint': joint}
+
+    def __init__(self, node, lock, ref, cfg: dict):
+        self.node = node
+        self._lock = lock
+        self._ref = ref
+        self.history = PhaseHistory(ref.rate_hz)
+        self.ps = PhaseSync(cfg['config'])
+        self.enabled = False
+        self.joint = cfg['joint']
+        self.ps.event_phase = self._event_phase()
+        self._sub = None
+        self._index = None  # (names, index) of the driving joint in the measured messages
+        self._qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub = node.create_publisher(Float64MultiArray, '~/sync', self._qos)
+        self._msg = Float64MultiArray()
+        self._msg.layout.dim = [MultiArrayDimension(label=','.join(SYNC_FIELDS),
+                                                    size=len(SYNC_FIELDS), stride=1)]
+        self._warned = ''
+        node.create_timer(CHECK_PERIOD_S, self._check)
+        self.apply(cfg)
+
+    # -- configuration -------------------------------------------------------------------
+
+    def apply(self, cfg: dict) -> None:
+        """Take validated parameters (executor thread); start or stop the sync."""
+        self.ps.reconfigure(cfg['config'])
+        if cfg['joint'] != self.joint:
+            self.joint = cfg['joint']
+            self.ps.event_phase = self._event_phase()
+            self._index = None
+            if self.enabled:
+                self.ps.start()
+        if cfg['enabled'] and not self.enabled:
+            self.enabled = True
+            self.ps.start()
+            self._sub = self.node.create_subscription(JointState, JOINT_TOPIC,
+                                                      self._on_measurement, self._qos)
+            self.node.get_logger().info(f'sync on: following {self.joint} on '
+                                        f'{self._sub.topic_name}')
+        elif not cfg['enabled'] and self.enabled:
+            self.enabled = False
+            self.node.destroy_subscription(self._sub)
+            self._sub = None
+            self.ps.stop()
+            with self._lock:
+                self._ref.release_omega()
+            self.node.get_logger().info('sync off: omega returns to its parameter')
+
+    def _event_phase(self) -> float:
+        # The right hip's maximum is the generator's phase 0, the left one's phase 0.5.
+        return 0.0 if self.joint == self.node.joint_names_param()[0] else 0.5
+
+    # -- measurements --------------------------------------------------------------------
+
+    def _now(self) -> float:
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def _value(self, msg) -> float:
+        names = msg.name
+        idx = self._index
+        if idx is None or idx[0] != names:
+            try:
+                idx = self._index = (list(names), list(names).index(self.joint))
+            except ValueError:
+                return math.nan  # the joint is missing: an invalid sample
+        try:
+            return float(msg.position[idx[1]])
+        except IndexError:
+            return math.nan
+
+    def _on_measurement(self, msg) -> None:
+        if not self.enabled:
+            return
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        value = self._value(msg)
+        ps = self.ps
+        steer, t_k = ps.measure(stamp, value, self._now(), self._ref.omega)
+        if steer is None and t_k is None:
+            return
+        with self._lock:
+            if t_k is not None:
+                steer = self.ps.event(t_k, self.history) or steer
+            if steer is not None:
+                self._steer(steer)
+        if t_k is not None:
+            self._publish()
+
+    def _steer(self, steer) -> None:
+        c = self.ps.config
+        self._ref.steer_omega(steer.base, steer.debt, c.omega_min, c.omega_max,
+                              c.max_omega_rate, c.max_phase_correction)
+
+    def _check(self) -> None:
+        if not self.enabled:
+            return
+        steer = self.ps.check(self._now(), self._ref.omega)
+        if steer is not None:
+            with self._lock:
+                self._steer(steer)
+        warning = self.warning()
+        if warning and warning != self._warned:
+            self.node.get_logger().warning(warning)
+        self._warned = warning
+        self._publish()
+
+    # -- reporting -----------------------------------------------------------------------
+
+    def _publish(self) -> None:
+        ps = self.ps
+        ev = ps.last_event
+        self._msg.data = [float(self._ref.omega), float(ps.f_hat or -1.0),
+                          float(ps.phase_error or 0.0), float(ev.time if ev else 0.0),
+                          float(STATES.index(ps.state))]
+        self._pub.publish(self._msg)
+
+    def warning(self) -> str:
+        """Return the sync's warning for the diagnostics ('' when none)."""
+        if self.enabled and self.ps.state == 'free':
+            return f'sync running free at {self._ref.omega:.3f} Hz: {self.ps.reason}'
+        return ''
+
+    def diagnostics(self) -> Dict[str, str]:
+        """Return the sync's diagnostics key/values."""
+        ps = self.ps
+        out = {'sync_enabled': str(self.enabled), 'sync_state': ps.state,
+               'sync_joint': self.joint,
+               'sync_frequency_estimate_hz': f'{ps.f_hat:.4f}' if ps.f_hat else '-',
+               'sync_phase_error': f'{ps.phase_error:+.4f}' if ps.phase_error is not None
+               else '-', 'sync_reason': ps.reason or '-'}
+        out.update({f'sync_{k}': str(v) for k, v in ps.counters.items()})
+        return out
