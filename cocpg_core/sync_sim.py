@@ -7,7 +7,8 @@ delay (the measurement of each sample is taken before the sample is generated):
 deterministic, used by the tests and by ``benchmarks/bench_sync.py --offline``.  The replay
 is that of ``daq_node`` (linear interpolation of the recording at ``speed`` times real
 time); faults (dropouts, NaN, a frozen value, a clock jumping back) are injected on the
-measured stream.  Also here: the metrics of a sync run (:func:`evaluate`), shared with the node benchmark.
+measured stream.  Also here: the metrics of a sync run (:func:`evaluate`), shared with the
+node benchmark.
 """
 
 from dataclasses import dataclass

@@ -136,3 +136,24 @@ def test_a_bag_without_the_joints_stops_the_node(tmp_path):
     proc.wait(timeout=20.0)
     err = proc.stderr.read()
     assert proc.returncode == 1 and 'lacks joint' in err, err
+
+
+def test_a_live_speed_change_continues_the_replay_without_a_jump():
+    rec = read_bag(GAITPRINT)
+    with daq('-p', 'noise_std:=0.0') as (proc, probe):
+        ref = probe.record(JointState, '/daq/joint_states', joint_state, depth=10000)
+        start_ns, _ = restart_and_record(probe, 2.5)
+        assert probe.set_params(probe.params('daq'), speed=1.2)[0].successful
+        time.sleep(2.5)
+        samples = [m for _, m in probe.snapshot(ref) if m[0] >= start_ns]
+    assert proc.returncode == 0, proc.stderr_text
+    stamps = (np.array([s[0] for s in samples], dtype=np.int64) - start_ns) * 1e-9
+    got = np.array([s[2][0] for s in samples])
+    hip = np.radians(rec.angles[:, 0])
+    # The replay is the recording at speed 1 up to some switch time, then at 1.2 from where
+    # it was (continuous): find the switch time; a jump in recording time would fit none.
+    best = np.inf
+    for switch in np.arange(2.4, 4.5, 0.001):
+        tau = np.where(stamps < switch, stamps, switch + 1.2 * (stamps - switch))
+        best = min(best, np.abs(np.interp(tau, rec.t, hip) - got).max())
+    assert best <= 0.5 * LSB_RAD + 1e-9, best

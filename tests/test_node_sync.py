@@ -1,0 +1,172 @@
+"""cocpg_node with sync.enabled, daq_node replaying GaitPrint: lock, speed step, faults."""
+
+import time
+
+from cocpg_core.reference import DEFAULT_LIMITS
+from cocpg_core.sync import STATES
+from cocpg_core.sync_sim import hip_peaks, phase_errors, strides_to_lock
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+VMAX = np.array(DEFAULT_LIMITS.max_velocity)
+LOCKED, FREE = float(STATES.index('locked')), float(STATES.index('free'))
+CADENCE = 1.0 / 1.1265  # GaitPrint's stride frequency at speed 1 (bags/.../README.md)
+
+
+@pytest.fixture(scope='module')
+def bench():
+    """daq_node and cocpg_node (sync off at start) and a probe recording everything."""
+    daq = start_node(module='cocpg_ros.daq_node')
+    gen = start_node('--params-file', CONFIG)
+    probe = Probe('probe_sync')
+    rec = {'ref': probe.record(JointState, '/cocpg/reference', joint_state, depth=5000),
+           'meas': probe.record(JointState, '/daq/joint_states', joint_state, depth=5000),
+           'sync': probe.record(Float64MultiArray, '/cocpg/sync', lambda m: list(m.data)),
+           'diag': probe.record(DiagnosticArray, '/diagnostics', _cocpg_status, depth=50)}
+    try:
+        probe.wait_for(lambda: len(probe.snapshot(rec['ref'])) > 100 and len(
+            probe.snapshot(rec['meas'])) > 100, 30.0, 'both nodes publishing')
+    except AssertionError:
+        stop_node(daq)
+        raise AssertionError(f'nodes did not start: {stop_node(gen)[1]}') from None
+    state = {'probe': probe, 'rec': rec, 'daq': daq, 'gen': gen, 'client': probe.params()}
+    yield state
+    probe.close()
+    stop_node(state['daq'])
+    _, err = stop_node(gen)
+    assert gen.returncode == 0 and 'Traceback' not in err, err
+
+
+def _cocpg_status(msg):
+    for st in msg.status:
+        if st.name.startswith('cocpg'):
+            return st.level, st.message, {kv.key: kv.value for kv in st.values}
+    return None
+
+
+def _stream(bench, key, t_from):
+    got = [m for t, m in bench['probe'].snapshot(bench['rec'][key]) if t >= t_from]
+    ns = np.array([m[0] for m in got], dtype=np.int64)
+    return ns * 1e-9, np.array([m[2] for m in got])
+
+
+def _lock_after(bench, t_from, t_mono):
+    """Return (strides to lock, phase errors) of the gait events after stamp ``t_from``."""
+    t_r, ref = _stream(bench, 'ref', t_mono)
+    t_m, meas = _stream(bench, 'meas', t_mono)
+    events = hip_peaks(t_m, meas[:, 0])
+    errs = phase_errors(events, hip_peaks(t_r, ref[:, 0]))
+    errs = errs[events > t_from]
+    return strides_to_lock(errs), errs
+
+
+def _assert_no_jump(bench):
+    t, pos = _stream(bench, 'ref', 0.0)
+    assert np.all(np.isfinite(pos)) and np.all(np.diff(t) > 0)
+    assert np.all(np.abs(np.diff(pos, axis=0)) <= VMAX * np.diff(t)[:, None] + 1e-9)
+
+
+def _last_diag(bench):
+    """Return (level, message, values) of the generator's last diagnostics status."""
+    got = [m for _, m in bench['probe'].snapshot(bench['rec']['diag']) if m is not None]
+    return got[-1] if got else (None, '', {})
+
+
+def _last_sync(bench):
+    got = bench['probe'].snapshot(bench['rec']['sync'])
+    return got[-1][1] if got else None
+
+
+def _wait_state(bench, state, timeout):
+    bench['probe'].wait_for(lambda: (_last_sync(bench) or [0] * 5)[4] == state, timeout,
+                            f'sync state {STATES[int(state)]}')
+
+
+def test_sync_parameters_reject_bad_values_with_a_reason(bench):
+    probe, client = bench['probe'], bench['client']
+    res = probe.set_params(client, **{'sync.joint': 'right_knee'})[0]
+    assert not res.successful and 'hip' in res.reason and 'right_knee' in res.reason
+    res = probe.set_params(client, **{'sync.omega_min': 2.5})[0]
+    assert not res.successful and 'must be below' in res.reason
+    res = probe.set_params(client, **{'sync.timeout': 0.0})[0]
+    assert not res.successful  # out of the descriptor's range, rclpy says so
+    res = probe.set_params(client, **{'sync.timeout': 1})[0]  # a whole number is a double
+    assert res.successful, res.reason
+    assert probe.set_params(client, **{'sync.timeout': 0.2})[0].successful
+
+
+def test_enabling_sync_live_locks_within_3_strides(bench):
+    probe = bench['probe']
+    t_mono = time.monotonic() - 1.0
+    t_on = time.time()
+    assert probe.set_params(bench['client'], **{'sync.enabled': True})[0].successful
+    time.sleep(6.0)
+    lock, errs = _lock_after(bench, t_on, t_mono)
+    assert lock is not None and lock <= 3, np.round(100 * errs)
+    assert _last_sync(bench)[4] == LOCKED
+    f_hat = _last_sync(bench)[1]
+    assert abs(f_hat / CADENCE - 1.0) < 0.03, f_hat
+    probe.wait_for(lambda: _last_diag(bench)[2].get('sync_state') == 'locked', 5.0,
+                   'diagnostics reporting the lock')
+
+
+def test_a_speed_step_of_the_wearer_relocks_within_3_strides(bench):
+    probe = bench['probe']
+    t_mono = time.monotonic() - 2.0
+    t_step = time.time()
+    assert probe.set_params(probe.params('daq'), speed=1.2)[0].successful
+    time.sleep(6.0)
+    lock, errs = _lock_after(bench, t_step, t_mono)
+    assert lock is not None and lock <= 3, np.round(100 * errs)
+    assert abs(_last_sync(bench)[1] / (1.2 * CADENCE) - 1.0) < 0.03
+
+
+def test_dropout_nan_frozen_and_clock_reset_run_free_then_relock_without_jump(bench):
+    probe = bench['probe']
+    stop_node(bench['daq'])  # dropout: no measurement at all
+    _wait_state(bench, FREE, 3.0)
+    omega_free = _last_sync(bench)[0]
+    f_hat = _last_sync(bench)[1]
+    time.sleep(1.0)
+    assert abs(_last_sync(bench)[0] - f_hat) < 0.01 * f_hat  # the last adapted frequency
+    assert abs(omega_free - f_hat) < 0.3 * f_hat
+    probe.wait_for(lambda: _last_diag(bench)[2].get('sync_state') == 'free', 3.0,
+                   'diagnostics reporting the free run')
+    level, message, _ = _last_diag(bench)
+    assert level == b'\x01' and 'running free' in message
+    pub = probe.node.create_publisher(JointState, '/daq/joint_states', 10)
+
+    def send(value, stamp_ns):
+        msg = JointState(name=['right_hip', 'left_hip', 'right_knee', 'left_knee'],
+                         position=[value, 0.0, 0.0, 0.0])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        pub.publish(msg)
+
+    for _ in range(100):  # NaN samples
+        send(float('nan'), time.time_ns())
+        time.sleep(0.005)
+    for _ in range(150):  # a frozen sensor: the same value for 0.75 s
+        send(0.25, time.time_ns())
+        time.sleep(0.005)
+    send(0.3, time.time_ns())
+    send(0.31, time.time_ns() - 5_000_000_000)  # the clock jumps back 5 s
+    time.sleep(1.5)
+    c = _last_diag(bench)[2]
+    assert int(c['sync_invalid_samples']) >= 90 and int(c['sync_frozen']) >= 1
+    assert int(c['sync_clock_resets']) >= 1 and c['sync_state'] == 'free'
+    assert abs(_last_sync(bench)[0] - f_hat) < 0.01 * f_hat  # still running free
+    # Good data again (speed 1 now): locks within 3 strides, no jump through it all.
+    t_mono = time.monotonic()
+    bench['daq'] = start_node(module='cocpg_ros.daq_node')
+    probe.wait_for(lambda: len([1 for t, _ in probe.snapshot(bench['rec']['meas'])
+                                if t > t_mono]) > 100, 20.0, 'the DAQ again')
+    t_back = time.time()
+    time.sleep(6.0)
+    lock, errs = _lock_after(bench, t_back, t_mono)
+    assert lock is not None and lock <= 3, np.round(100 * errs)
+    assert _last_sync(bench)[4] == LOCKED
+    _assert_no_jump(bench)
