@@ -70,7 +70,7 @@ class Recorder:
         rclpy.init(context=self.ctx)
         self.node = Node('bench_sync', context=self.ctx)
         qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
-        self.data = {'ref': [], 'meas': [], 'heel': [], 'sync': []}
+        self.data = {'ref': [], 'meas': [], 'heel': [], 'sync': [], 'diag': []}
         self.recording = False
         self.last_meas = 0.0
 
@@ -97,6 +97,13 @@ class Recorder:
         self.node.create_subscription(JointState, '/daq/joint_states', js('meas'), qos)
         self.node.create_subscription(UInt8MultiArray, '/daq/heel_contact', other('heel'), qos)
         self.node.create_subscription(Float64MultiArray, '/cocpg/sync', other('sync'), qos)
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        def diag(msg):
+            for st in msg.status:
+                if self.recording and st.name.startswith('cocpg'):
+                    self.data['diag'].append({kv.key: kv.value for kv in st.values})
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self._run = True
@@ -145,6 +152,7 @@ def _arrays(rows):
 def run_node(rec, speed, step, sync, duration, phase_offset=0.0):
     """One run with real nodes; return the streams (times: stamps / receive times, s)."""
     env = child_env()
+    t_launch = t0 = time.time()
     daq = subprocess.Popen([sys.executable, '-m', 'cocpg_ros.daq_node', '--ros-args', '-p',
                             f'speed:={speed}'], env=env, stdout=subprocess.DEVNULL,
                            stderr=subprocess.PIPE, text=True)
@@ -171,10 +179,18 @@ def run_node(rec, speed, step, sync, duration, phase_offset=0.0):
                 rec.set_param('daq', 'speed', step)
                 t_step = time.time()
             time.sleep(0.01)
-        rec.recording = False
     finally:
         stop(gen, 'cocpg_node')
         stop(daq, 'daq_node')
+        # A busy recorder lags: take what is still queued, then stop recording.
+        n, t_quiet = -1, time.monotonic()
+        while time.monotonic() - t_quiet < 1.0 and time.monotonic() - t_launch < 1e4:
+            if len(rec.data['meas']) != n:
+                n, t_quiet = len(rec.data['meas']), time.monotonic()
+            time.sleep(0.05)
+        rec.recording = False
+    for key in ('ref', 'meas'):  # messages of an earlier run still queued at the reset
+        rec.data[key] = [r for r in rec.data[key] if t_launch <= r[0] <= t0 + duration]
     t_r, ref = _arrays(rec.data['ref'])
     t_m, meas = _arrays(rec.data['meas'])
     heel = list(rec.data['heel'])  # in the order received
@@ -182,7 +198,7 @@ def run_node(rec, speed, step, sync, duration, phase_offset=0.0):
     t_s, sy = _arrays(rec.data['sync']) if rec.data['sync'] else (np.zeros(0), np.zeros((0, 5)))
     return {'t_ref': t_r, 'ref': ref, 't_meas': t_m, 'meas': meas, 'heel': np.array(hs),
             't_sync': t_s, 'sync': sy, 't0': t0, 't_on': t_on if sync else t0 + ENABLE_AT,
-            't_step': t_step}
+            't_step': t_step, 'diag': list(rec.data['diag'])}
 
 
 def run_offline(speed, step, sync, duration, phase_offset=0.0):
@@ -244,6 +260,15 @@ def figures(run, label):
     rms_all = evaluate(run['t_ref'], run['ref'], run['t_meas'], run['meas'], run['t_on'],
                        run['t_on'] + STEADY_AFTER)
     res['rms_deg'] = rms_all['rms_deg']  # from the steady state of the first lock to the end
+    if run.get('diag'):  # what disturbed the run: the generator's clock, the measurements
+        last = run['diag'][-1]
+        for key in ('clock_reanchors', 'sync_dropouts', 'sync_stamp_mismatches',
+                    'sync_clock_resets'):
+            res[key] = int(last.get(key, -1))
+        res['lateness_max_ms'] = max(float(d.get('tick_lateness_max_us', 0)) for d in
+                                     run['diag']) * 1e-3
+        res['lateness_p99_us'] = float(np.median([float(d.get('tick_lateness_p99_us', 0))
+                                                  for d in run['diag']]))
     return res
 
 
@@ -274,7 +299,8 @@ def plot(run, path):
     ax = axes[2]
     ax.plot(run['t_meas'] - t0, np.degrees(run['meas'][:, 0]), label='measured right hip')
     ax.plot(run['t_ref'] - t0, np.degrees(run['ref'][:, 0]), label='reference right hip')
-    ax.set(xlabel='time (s)', ylabel='deg')
+    ax.set(xlabel='time (s)', ylabel='deg',
+           xlim=(run['t_on'] - t0 - 3.0, run['t_ref'][-1] - t0))
     ax.legend(loc='upper right')
     fig.tight_layout()
     fig.savefig(path, dpi=90)
@@ -287,6 +313,8 @@ def main():
     ap.add_argument('--duration', type=float, default=32.0)
     ap.add_argument('--png', default=None)
     ap.add_argument('--offline', action='store_true')
+    ap.add_argument('--conditions', default=','.join(c[0] for c in CONDITIONS),
+                    help='comma-separated subset of ' + ', '.join(c[0] for c in CONDITIONS))
     ap.add_argument('--phase-offset', type=float, default=0.0,
                     help='sync.phase_offset of the sync runs (strides; default 0)')
     args = ap.parse_args()
@@ -294,7 +322,7 @@ def main():
     wave = cycle_waveform()
     rows = []
     try:
-        for name, speed, step in CONDITIONS:
+        for name, speed, step in (c for c in CONDITIONS if c[0] in args.conditions.split(',')):
             on, off = [], None
             for r in range(args.repeats + 1):
                 sync = r < args.repeats

@@ -242,10 +242,11 @@ def evaluate(t, ref, meas_t, meas, t_from: float, steady_after: float,
     after = events > t_from
     steady = events > steady_after
     ok = steady & np.isfinite(errs)
+    e = errs[ok] if ok.any() else np.array([math.nan])  # no steady event: NaN figures
     res = {'strides_to_lock': strides_to_lock(errs[after]),
-           'phase_rms_pct': 100.0 * float(np.sqrt(np.mean(errs[ok] ** 2))),
-           'phase_max_pct': 100.0 * float(np.abs(errs[ok]).max()),
-           'phase_mean_pct': 100.0 * float(np.mean(errs[ok]))}
+           'phase_rms_pct': 100.0 * float(np.sqrt(np.mean(e ** 2))),
+           'phase_max_pct': 100.0 * float(np.abs(e).max()),
+           'phase_mean_pct': 100.0 * float(np.mean(e))}
     f_meas = 1.0 / np.diff(events)
     f_ref = 1.0 / np.diff(ref_peaks)
     fm = np.median(f_meas[events[1:] > steady_after])
