@@ -232,7 +232,10 @@ def _fit(args) -> int:
                f'{model.strides} strides; {legs[model.map.asymmetric]}\n'
                'per-stride RMS (deg) ' + ', '.join(
                    f'{j} {v:.2f}' for j, v in quality['per_stride']['rms'].items()))
-    evaluation.write_params_file(model.params, args.output, comment)
+    # The phase the fitted gait has at the wearer's hip maximum, for the sync with the wearer.
+    offset = min(max(-model.phase_shift, -0.5), 0.5)
+    evaluation.write_params_file(model.params, args.output, comment, extra={
+        'sync.phase_offset': (offset, "strides: the fit's phase at the wearer's hip maximum")})
     p = model.params
     print(f'fitted in {model.seconds:.1f} s ({model.evaluations} candidate shapes): omega '
           f'{p.omega:.4f} Hz, a {p.a:.3f}, b {p.b:.3f}, c {p.c:.3f}, sigma {p.sigma:.3f}, '

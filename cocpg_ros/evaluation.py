@@ -217,8 +217,13 @@ def yaml_float(value: float) -> str:
     return text
 
 
-def write_params_file(params: CocpgParams, path: str, comment: str = '') -> None:
-    """Write ``params`` as a ROS params file for node ``cocpg`` (every model parameter)."""
+def write_params_file(params: CocpgParams, path: str, comment: str = '',
+                      extra: Optional[Dict[str, float]] = None) -> None:
+    """
+    Write ``params`` as a ROS params file for node ``cocpg`` (every model parameter).
+
+    ``extra``: node parameters to add (``{name: (value, comment)}``).
+    """
     lines = ['# COCPG parameters written by cocpg fit ' +
              datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')]
     lines += [f'# {c}' for c in comment.splitlines()]
@@ -226,6 +231,8 @@ def write_params_file(params: CocpgParams, path: str, comment: str = '') -> None
     values = params.as_dict()
     for spec in PARAM_SPECS:
         lines.append(f'    {spec.name}: {yaml_float(values[spec.name])}    # {spec.unit}')
+    for name, (value, note) in (extra or {}).items():
+        lines.append(f'    {name}: {yaml_float(value)}    # {note}')
     with open(path, 'w', encoding='utf-8') as f:
         f.write('\n'.join(lines) + '\n')
 

@@ -82,6 +82,7 @@ def test_fit_writes_a_params_file_the_node_and_simulate_load(tmp_path):
     assert r.returncode == 0, r.stderr
     assert 'fit quality (deg)' in r.stdout and 'per stride RMS' in r.stdout
     assert 'round 3 of 3' in r.stderr  # progress
+    assert 'sync.phase_offset:' in params.read_text()
     values = load_model_parameters(str(params))
     p = CocpgParams(**values)
     assert p.omega == pytest.approx(0.887, abs=0.005)
@@ -97,8 +98,9 @@ def test_fit_writes_a_params_file_the_node_and_simulate_load(tmp_path):
         ref = probe.record(JointState, '/cocpg/reference', joint_state)
         probe.wait_for(lambda: len(probe.snapshot(ref)) > 50, 30.0, 'references')
         client = probe.params()
-        got = probe.get_params(client, 'omega', 'b', 'd11', 'right_hip_gain')
-        assert got == pytest.approx([p.omega, p.b, p.d11, p.right_hip_gain])
+        got = probe.get_params(client, 'omega', 'b', 'd11', 'right_hip_gain', 'sync.phase_offset')
+        assert got[:4] == pytest.approx([p.omega, p.b, p.d11, p.right_hip_gain])
+        assert -0.5 <= got[4] <= 0.5
     assert 'Traceback' not in proc.stderr_text
 
 
