@@ -55,6 +55,12 @@ def braking_speed(d: float, a: float, dt: float) -> float:
     return (d / dt + a * dt * n * (n + 1) / 2.0) / (n + 1)
 
 
+# Allowed ranges of the limits themselves (rad, rad/s, rad/s^2).
+POSITION_RANGE = (-math.pi, math.pi)
+VELOCITY_RANGE = (0.01, 100.0)
+ACCELERATION_RANGE = (0.1, 1e5)
+
+
 @dataclass(frozen=True)
 class Limits:
     """
@@ -63,11 +69,11 @@ class Limits:
     Attributes
     ----------
     lower, upper : tuple of 4 float
-        Position limits (rad).
+        Position limits (rad), lower < upper, each within ``POSITION_RANGE``.
     max_velocity : tuple of 4 float
-        Largest speed (rad/s), > 0.
+        Largest speed (rad/s), within ``VELOCITY_RANGE``.
     max_acceleration : tuple of 4 float
-        Largest acceleration (rad/s^2), > 0.
+        Largest acceleration (rad/s^2), within ``ACCELERATION_RANGE``.
 
     """
 
@@ -90,6 +96,16 @@ class Limits:
                                  f'below upper {self.upper[j]:g} rad')
             if self.max_velocity[j] <= 0.0 or self.max_acceleration[j] <= 0.0:
                 raise ValueError(f'max_velocity and max_acceleration of {joint} must be > 0')
+        # Bounded ranges keep the braking arithmetic finite (a tiny acceleration underflows
+        # a * dt^2 to 0; huge limits overflow it to infinity) and are far beyond any joint.
+        for name, (lo, hi), unit in (('lower', POSITION_RANGE, 'rad'),
+                                     ('upper', POSITION_RANGE, 'rad'),
+                                     ('max_velocity', VELOCITY_RANGE, 'rad/s'),
+                                     ('max_acceleration', ACCELERATION_RANGE, 'rad/s^2')):
+            for joint, x in zip(JOINTS, getattr(self, name)):
+                if not lo <= x <= hi:
+                    raise ValueError(f'{name} of {joint} is {x:g} {unit}; allowed: {lo:g} to '
+                                     f'{hi:g} {unit}')
 
 
 # Defaults from human gait: walking at 0.9 strides/s the default gait moves the hip at up to
@@ -335,7 +351,10 @@ class Reference:
                 self._sources = [self._sources[-1]]
                 self._weights = [1.0]
                 self._fade = None
-        return self._limit([a * DEG for a in target])
+        try:
+            return self._limit([a * DEG for a in target])
+        except ArithmeticError as e:  # unreachable within the Limits ranges; hold, not raise
+            return self._hold(f'the limit stage failed ({e})')
 
     def _hold(self, why: str):
         self.fault = why

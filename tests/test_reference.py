@@ -183,3 +183,46 @@ def test_published_phase_is_continuous_through_a_perturbation():
     gen = ref._gait
     err = (gen.cycle.phase_of(*gen.state[:2]) - gen.phase() + 0.5) % 1.0 - 0.5
     assert abs(err) < 0.005  # re-anchored to the cycle after the perturbation
+
+
+@pytest.mark.parametrize('kwargs, words', [
+    ({'max_acceleration': (5e-324,) * 4}, 'allowed'),
+    ({'max_acceleration': (1e308,) * 4}, 'allowed'),
+    ({'max_velocity': (1e-300,) * 4}, 'allowed'),
+    ({'lower': (-1e308,) * 4, 'upper': (1e308,) * 4}, 'allowed'),
+])
+def test_extreme_limits_are_refused_naming_the_allowed_range(kwargs, words):
+    # Before the ranges: max_acceleration 5e-324 made every tick raise
+    # ZeroDivisionError (a dt^2 underflows to 0), so the node published nothing at all.
+    base = {'lower': DEFAULT_LIMITS.lower, 'upper': DEFAULT_LIMITS.upper,
+            'max_velocity': DEFAULT_LIMITS.max_velocity,
+            'max_acceleration': DEFAULT_LIMITS.max_acceleration}
+    base.update(kwargs)
+    with pytest.raises(ValueError, match=words):
+        Limits(**base)
+
+
+@pytest.mark.parametrize('corner', ['low', 'high'])
+def test_limits_at_the_ends_of_their_ranges_give_finite_samples(corner):
+    from cocpg_core.reference import ACCELERATION_RANGE, POSITION_RANGE, VELOCITY_RANGE
+    i = 0 if corner == 'low' else 1
+    lim = Limits(lower=(POSITION_RANGE[0],) * 4, upper=(POSITION_RANGE[1],) * 4,
+                 max_velocity=(VELOCITY_RANGE[i],) * 4,
+                 max_acceleration=(ACCELERATION_RANGE[i],) * 4)
+    ref = Reference(CocpgParams(), RATE, limits=lim)
+    ref.perturb((40.0, -40.0, 30.0, 0.0))
+    pos, vel = run(ref, 3.0)
+    assert ref.fault is None and np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))
+    assert_within_limits(pos, vel, lim)
+
+
+def test_an_arithmetic_error_in_the_limit_stage_holds_instead_of_raising():
+    own = Limits(DEFAULT_LIMITS.lower, DEFAULT_LIMITS.upper, DEFAULT_LIMITS.max_velocity,
+                 DEFAULT_LIMITS.max_acceleration)
+    ref = Reference(CocpgParams(), RATE, limits=own)
+    run(ref, 0.5)
+    last = list(ref.position)
+    # Bypass the Limits validation, as a future bug might: the tick must still not raise.
+    object.__setattr__(own, 'max_acceleration', (5e-324,) * 4)
+    pos, vel = ref.tick()
+    assert pos == last and vel == [0.0] * 4 and 'limit stage failed' in ref.fault
