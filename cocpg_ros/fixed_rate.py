@@ -17,6 +17,7 @@ import threading
 import time
 from typing import Callable, List, Optional
 
+from cocpg_ros.ros_params import guard_parameter_services
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
@@ -28,6 +29,7 @@ SPIN_BEFORE_S = 60e-6
 MAX_CATCH_UP_S = 0.25
 LATENESS_WINDOW = 2000  # samples kept for the lateness percentiles
 GIL_SWITCH_INTERVAL_S = 1e-4  # bounds how long a busy callback holds back the sample loop
+CALLBACK_ERRORS_LOGGED = 10
 
 
 class FixedRateLoop:
@@ -134,12 +136,43 @@ class FixedRateLoop:
                 k += 1
 
 
+def spin(node) -> None:
+    """
+    Spin ``node`` like ``rclpy.spin``, but outlive a callback that raises.
+
+    With ``rclpy.spin`` one exception in any callback (a malformed request, a bug) ends the
+    process, and the reference stream with it, mid-stride.  Here it is logged (the first
+    ``CALLBACK_ERRORS_LOGGED``, then every 1000th) and the executor goes on; the sample loop
+    runs in its own thread regardless.
+    """
+    executor = rclpy.get_global_executor()
+    executor.add_node(node)
+    failures = 0
+    try:
+        while executor.context.ok():
+            try:
+                executor.spin_once()
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as e:  # noqa: B902 - the node must outlive any one callback
+                if not executor.context.ok():
+                    return
+                failures += 1
+                if failures <= CALLBACK_ERRORS_LOGGED or failures % 1000 == 0:
+                    node.get_logger().error(f'a callback raised and was skipped '
+                                            f'({failures} so far): {e!r}')
+    finally:
+        executor.remove_node(node)
+
+
 def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None) -> int:
     """
     Run a node with a sample loop (``start``/``stop``) until Ctrl-C or shutdown.
 
     ``factory()`` builds the node; one of ``config_errors`` (or an rclpy parameter error)
-    raised there prints ``<name>: cannot start: <reason>`` and returns 1.  Sets the GIL switch
+    raised there prints ``<name>: cannot start: <reason>`` and returns 1.  Its parameter
+    services are guarded (:func:`~cocpg_ros.ros_params.guard_parameter_services`) and it
+    spins with :func:`spin`, which outlives a callback that raises.  Sets the GIL switch
     interval to ``GIL_SWITCH_INTERVAL_S`` first: the sample thread shares the GIL with the
     executor thread, and Python's default of 5 ms would let a busy callback hold it back.
     """
@@ -155,8 +188,9 @@ def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None)
         except errors as e:
             print(f'{name}: cannot start: {e}', file=sys.stderr)
             return 1
+        guard_parameter_services(node)
         node.start()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
