@@ -7,6 +7,7 @@ import sys
 import threading
 import time
 
+from cocpg_ros.fixed_rate import MAX_CATCH_UP_S
 from conftest import ROOT
 import numpy as np
 import rclpy
@@ -148,3 +149,62 @@ def joint_state(msg):
     """Convert a JointState to (stamp in integer ns, names, positions, velocities)."""
     return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, list(msg.name),
             np.array(msg.position), np.array(msg.velocity))
+
+
+def config_limits():
+    """Return the Limits of ``config/cocpg.yaml`` (its rounded values are a little wider)."""
+    import yaml
+    from cocpg_core.reference import Limits
+    with open(CONFIG) as f:
+        p = yaml.safe_load(f)['cocpg']['ros__parameters']
+    pl = p['position_limits']
+    return Limits(lower=tuple(pl[0::2]), upper=tuple(pl[1::2]),
+                  max_velocity=tuple(p['max_velocity']),
+                  max_acceleration=tuple(p['max_acceleration']))
+
+
+def assert_safe_stream(received, rate_hz=1000, coverage=0.99, max_gap_s=1.0, limits=None):
+    """
+    Check a recorded ``~/reference`` stream against what a motor may be sent; return figures.
+
+    ``received`` is what :meth:`Probe.record` stored with :func:`joint_state`.  Every
+    sample: finite positions and velocities, within ``limits`` (default: those of
+    :func:`config_limits`; the hardening clients only ever narrow them), no step beyond
+    ``max_velocity`` for the time between two stamps, the velocity the rate of change of
+    the position; stamps increasing on the grid of ``rate_hz`` and at least ``coverage`` of
+    the grid present; no pause in the reception longer than ``max_gap_s``.  A re-anchored
+    grid (after a stall of the node of more than ``MAX_CATCH_UP_S``) is allowed and counted
+    in ``reanchors``.
+    """
+    lim = limits or config_limits()
+    assert len(received) > 2, 'no samples'
+    recv = np.array([t for t, _ in received])
+    ns = np.array([m[0] for _, m in received], dtype=np.int64)
+    pos = np.array([m[2] for _, m in received])
+    vel = np.array([m[3] for _, m in received])
+    period = 1_000_000_000 // rate_hz
+    assert np.all(np.isfinite(pos)) and np.all(np.isfinite(vel)), 'a NaN or an infinity'
+    back = np.flatnonzero(np.diff(ns) <= 0)
+    assert not len(back), f'stamps must increase: {ns[back[0]]} then {ns[back[0] + 1]} ns'
+    # On the grid; a stall of more than MAX_CATCH_UP_S re-anchors it (docs/NODE.md, Timing).
+    steps_ns = np.diff(ns)
+    anchor = steps_ns % period != 0
+    assert np.all(steps_ns[anchor] > MAX_CATCH_UP_S * 1e9), 'a stamp off the grid'
+    expected = int(np.sum(np.where(anchor, 1, steps_ns // period))) + 1
+    assert len(ns) >= coverage * expected, f'{len(ns)} of {expected} samples'
+    lo, hi, vmax = np.array(lim.lower), np.array(lim.upper), np.array(lim.max_velocity)
+    out = np.argwhere((pos < lo - 1e-12) | (pos > hi + 1e-12))
+    assert not len(out), (f'outside the limits: joint {out[0][1]} at {pos[out[0][0], out[0][1]]} '
+                          f'rad, sample {out[0][0]} of {len(pos)}; {len(out)} samples')
+    assert np.all(np.abs(vel) <= vmax + 1e-9), f'speed {np.abs(vel).max(axis=0)}'
+    dt = np.diff(ns)[:, None] * 1e-9
+    steps = np.abs(np.diff(pos, axis=0))
+    assert np.all(steps <= vmax * dt + 1e-9), f'largest step {steps.max(axis=0)} rad'
+    consecutive = np.diff(ns) == period
+    fd = np.diff(pos, axis=0) / dt
+    assert np.abs(fd - vel[1:])[consecutive].max() < 1e-6, 'velocity is not dp/dt'
+    gap = float(np.diff(recv).max())
+    assert gap < max_gap_s, f'no sample for {gap:.2f} s'
+    return {'samples': int(len(ns)), 'expected': int(expected), 'max_gap_s': gap,
+            'reanchors': int(np.count_nonzero(anchor)),
+            'max_step': steps.max(axis=0), 'max_speed': np.abs(vel).max(axis=0)}

@@ -1,0 +1,122 @@
+"""
+Parameter fuzzing of cocpg_node from two client processes at once (issue 7).
+
+Two processes (``tests/fuzz_client.py params``, seeds ``SEED`` and ``SEED + 1``) send
+``COUNT`` random parameter requests each while the node runs; every sample it publishes
+meanwhile must be safe (:func:`ros_helpers.assert_safe_stream`) and every rejection must
+carry a reason.  Plus the malformed requests that used to end the node.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterValue
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, running_node
+from sensor_msgs.msg import JointState
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+FUZZ = os.path.join(HERE, 'fuzz_client.py')
+SEED = 20260707
+COUNT = 300
+
+
+def run_clients(mode, tmp_path, count, seed=SEED):
+    """Run two fuzzing clients at once; return their logs (lists of entries)."""
+    procs = []
+    for i in range(2):
+        out = tmp_path / f'{mode}_{i}.json'
+        cmd = [sys.executable, FUZZ, mode, '--seed', str(seed + i), '--count', str(count),
+               '--out', str(out)]
+        procs.append((subprocess.Popen(cmd, env=node_env(), stdout=subprocess.PIPE,
+                                       stderr=subprocess.PIPE, text=True), out))
+    logs = []
+    for proc, out in procs:
+        try:
+            stdout, stderr = proc.communicate(timeout=150)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            stdout, stderr = proc.communicate()
+        assert proc.returncode == 0, f'seed {seed}: {stdout}\n{stderr}'
+        print(stdout.strip())
+        logs.append(json.loads(out.read_text())['log'])
+    return logs
+
+
+def diag_levels(diag):
+    return [(m.status[0].level, m.status[0].message) for _, m in diag if m.status and
+            m.status[0].name.startswith('cocpg')]
+
+
+def test_two_fuzzing_clients_get_reasons_and_the_stream_stays_safe(tmp_path):
+    print(f'fuzz seeds {SEED} and {SEED + 1}, {COUNT} requests each')
+    with running_node('--params-file', CONFIG, probe_name='probe_fuzz') as (proc, probe):
+        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=5000)
+        diag = probe.record(DiagnosticArray, '/diagnostics', lambda m: m, depth=50)
+        probe.wait_for(lambda: len(probe.snapshot(ref)) > 200, 20.0, 'the first references')
+        t0 = time.monotonic()
+        logs = run_clients('params', tmp_path, COUNT)
+        seconds = time.monotonic() - t0
+        time.sleep(0.5)
+        received = probe.snapshot(ref)
+        levels = diag_levels(probe.snapshot(diag))
+    assert proc.returncode == 0 and 'Traceback' not in proc.stderr_text, proc.stderr_text
+    figures = assert_safe_stream(received)
+    print(f'{seconds:.1f} s of fuzzing; stream: {figures}')
+    results = [(e, r) for log in logs for e in log for r in e['results']]
+    assert len(results) >= 2 * COUNT
+    rejected = [(e, r) for e, r in results if not r['successful']]
+    accepted = len(results) - len(rejected)
+    no_reason = [e for e, r in rejected if not r['reason'].strip()]
+    assert not no_reason, f'seed {SEED}: rejections without a reason: {no_reason[:3]}'
+    # Both kinds happen: the fuzzing reaches the node's own checks, not only rclpy's.
+    assert accepted > 20 and len(rejected) > 200, (accepted, len(rejected))
+    kinds = {}
+    for _, r in rejected:
+        key = r['reason'][:40]
+        kinds[key] = kinds.get(key, 0) + 1
+    print(f'{accepted} accepted, {len(rejected)} rejected; reasons: '
+          + '; '.join(f'{k!r} x{n}' for k, n in sorted(kinds.items(), key=lambda x: -x[1])))
+    # The node reported no fault, and its diagnostics kept coming.
+    assert levels and all(level != b'\x02' for level, _ in levels), levels
+
+
+def _raw(probe, srv_type, name, params):
+    client = probe.node.create_client(srv_type, f'/cocpg/{name}')
+    assert client.wait_for_service(timeout_sec=10.0)
+    fut = client.call_async(srv_type.Request(parameters=params))
+    probe.wait_for(fut.done, 10.0, f'the answer of {name}')
+    probe.node.destroy_client(client)
+    res = fut.result()
+    return res.results if srv_type is SetParameters else [res.result]
+
+
+def test_malformed_requests_get_a_reason_and_the_node_lives_on():
+    bad_type = ParameterMsg(name='omega', value=ParameterValue(type=99))
+    empty_name = ParameterMsg(name='', value=ParameterValue(type=3, double_value=1.0))
+    typo = ParameterMsg(name='omgea', value=ParameterValue(type=3, double_value=1.0))
+    good = ParameterMsg(name='p1', value=ParameterValue(type=3, double_value=7.0))
+    with running_node('--params-file', CONFIG, probe_name='probe_raw') as (proc, probe):
+        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=5000)
+        probe.wait_for(lambda: len(probe.snapshot(ref)) > 200, 20.0, 'the first references')
+        res = _raw(probe, SetParameters, 'set_parameters', [bad_type, empty_name, typo, good])
+        atomic = _raw(probe, SetParametersAtomically, 'set_parameters_atomically',
+                      [good, bad_type])
+        n_before = len(probe.snapshot(ref))
+        time.sleep(1.0)
+        alive = len(probe.snapshot(ref)) - n_before
+        client = probe.params()
+        p1 = probe.get_params(client, 'p1')
+        names = list(probe.get_params(client, 'use_sim_time'))
+    assert proc.returncode == 0 and 'Traceback' not in proc.stderr_text, proc.stderr_text
+    assert [r.successful for r in res] == [False, False, False, True]
+    assert '99 is not a parameter type' in res[0].reason and '3 (DOUBLE)' in res[0].reason
+    assert "unknown parameter ''" in res[1].reason and 'omega' in res[1].reason
+    assert "unknown parameter 'omgea'" in res[2].reason
+    assert not atomic[0].successful and '99' in atomic[0].reason
+    assert p1 == [7.0] and names == [False]  # the atomic set changed nothing
+    assert alive > 900  # still publishing at 1 kHz
