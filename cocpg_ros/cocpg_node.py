@@ -31,6 +31,7 @@ from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,
                                   Reference)
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.ros_params import descriptor as _descriptor
+from cocpg_ros.worker import init_worker
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -237,8 +238,8 @@ class CocpgNode(Node):
     def _start_pool(self) -> None:
         # A spawned (not forked: DDS threads) worker at low priority, warmed up at once so
         # that its imports do not compete with the sample thread when a shape changes.
-        self._pool = ProcessPoolExecutor(max_workers=1, initializer=os.nice,
-                                         initargs=(WORKER_NICENESS,),
+        self._pool = ProcessPoolExecutor(max_workers=1, initializer=init_worker,
+                                         initargs=(WORKER_NICENESS, os.getpid()),
                                          mp_context=multiprocessing.get_context('spawn'))
         self._pool.submit(is_cached, (0.0,) * 6)
 
