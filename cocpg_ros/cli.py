@@ -137,6 +137,17 @@ def _parser() -> argparse.ArgumentParser:
                      help='topics (default: /cocpg/reference /cocpg/phase /daq/joint_states)')
     rec.add_argument('--duration', type=float, default=0.0, metavar='S',
                      help='stop by itself after S seconds (default: run until stopped)')
+    rec.add_argument('--flush-interval', type=float, default=1.0, metavar='S',
+                     help='hand what was received to the OS at least every S seconds, '
+                     '0.05 to 60 (default 1): a killed recorder loses at most the last S '
+                     'seconds (see bag-recover)')
+    rcv = sub.add_parser(
+        'bag-recover', help='recover what an unfinished bag (a killed recorder) holds',
+        description='Read the messages a killed `cocpg record` had flushed (its bag has no '
+        'summary and no metadata.yaml) into a new, complete bag.')
+    rcv.add_argument('input', metavar='BAG', help='the unfinished bag folder or .mcap file')
+    rcv.add_argument('-o', '--output', required=True, metavar='OUT',
+                     help='bag folder to create (an existing one is refused)')
     return top
 
 
@@ -211,12 +222,28 @@ def _bag_from_csv(args) -> int:
 
 
 def _record(args) -> int:
-    from cocpg_ros.recorder import record
+    from cocpg_ros.recorder import FLUSH_RANGE_S, record
     if os.path.exists(args.output):
         raise UsageError(f'{args.output} exists already; choose a new output folder')
     if args.duration < 0.0:
         raise UsageError(f'--duration must be >= 0 s, got {args.duration:g}')
-    return record(args.output, args.topics, args.duration)
+    lo, hi = FLUSH_RANGE_S
+    if not lo <= args.flush_interval <= hi:
+        raise UsageError(f'--flush-interval must be {lo:g} to {hi:g} s, got '
+                         f'{args.flush_interval:g}')
+    return record(args.output, args.topics, args.duration, args.flush_interval)
+
+
+def _bag_recover(args) -> int:
+    from cocpg_ros.recorder import recover, RecoverError
+    try:
+        r = recover(args.input, args.output)
+    except RecoverError as e:
+        raise UsageError(str(e)) from None
+    counts = ', '.join(f'{t}: {n}' for t, n in r['messages'].items())
+    print(f'wrote {args.output}: {sum(r["messages"].values())} messages ({counts}); read '
+          f'{r["bytes_read"]} of {r["bytes_total"]} bytes, stopped at: {r["stopped"]}')
+    return 0
 
 
 def summary(sim) -> str:
@@ -250,7 +277,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if args.command is None:
             parser.print_help()
             return 2
-        commands = {'simulate': _simulate, 'bag-from-csv': _bag_from_csv, 'record': _record}
+        commands = {'simulate': _simulate, 'bag-from-csv': _bag_from_csv, 'record': _record,
+                    'bag-recover': _bag_recover}
         return commands[args.command](args)
     except UsageError as e:
         print(f'error: {e}', file=sys.stderr)

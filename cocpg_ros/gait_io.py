@@ -213,7 +213,11 @@ def read_bag(path: str, joint_names: Sequence[str] = JOINTS) -> GaitRecording:
     if not os.path.exists(path):
         raise GaitDataError(f'{path}: no such bag')
     if os.path.isdir(path) and not os.path.exists(os.path.join(path, 'metadata.yaml')):
-        raise GaitDataError(f'{path}: not a rosbag2 folder (no metadata.yaml)')
+        hint = ''
+        if any(f.endswith('.mcap') for f in os.listdir(path)):
+            hint = ('; an MCAP file without it is what a killed recorder leaves: '
+                    '`cocpg bag-recover` reads what it had flushed into a complete bag')
+        raise GaitDataError(f'{path}: not a rosbag2 folder (no metadata.yaml){hint}')
     ts = _typestore()
     try:
         reader = Reader(path)

@@ -7,6 +7,15 @@ second and subscribed when they show up.  Subscriptions only queue the serialize
 writer thread writes them, so a slow disk does not slow the callbacks.  On Ctrl-C or SIGTERM
 the queue is drained and the bag is closed, so everything received is readable; an existing
 OUT is refused, never overwritten.
+
+Killed without warning (SIGKILL, a power cut of the process), the bag has no summary and no
+metadata.yaml.  So the writer closes its MCAP chunk and hands it to the operating system at
+least every ``flush_interval`` seconds (default 1 s): what was received more than
+``flush_interval`` before the kill, plus the writer's backlog, is in the file, and
+:func:`recover` (``cocpg bag-recover``) reads it back into a complete bag.  At most the
+messages of the last ``flush_interval`` seconds and those still queued for the writer are
+lost (docs/SAFETY.md).  Surviving a crash of the machine would need an fsync as well; the
+recorder does not do that.
 """
 
 import importlib
@@ -19,6 +28,8 @@ from typing import Dict, Sequence
 
 DEFAULT_TOPICS = ('/cocpg/reference', '/cocpg/phase', '/daq/joint_states')
 DISCOVERY_PERIOD_S = 0.5
+FLUSH_INTERVAL_S = 1.0  # longest time a received message stays in memory only
+FLUSH_RANGE_S = (0.05, 60.0)
 
 
 def get_message(msgtype: str):
@@ -38,11 +49,18 @@ class Recorder:
     Attributes: ``received`` (messages queued per topic) and ``written`` (messages written).
     """
 
-    def __init__(self, node, out: str, topics: Sequence[str]):
+    def __init__(self, node, out: str, topics: Sequence[str],
+                 flush_interval: float = FLUSH_INTERVAL_S):
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import get_typestore, Stores
         if os.path.exists(out):
             raise RecorderError(f'{out} exists already; choose a new output folder')
+        lo, hi = FLUSH_RANGE_S
+        if not lo <= flush_interval <= hi:
+            raise RecorderError(f'the flush interval must be {lo:g} to {hi:g} s, got '
+                                f'{flush_interval:g}')
+        self.flush_interval = float(flush_interval)
+        self.flushes = 0
         self.node = node
         self.topics = list(topics)
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
@@ -89,17 +107,34 @@ class Recorder:
         self.received[topic] += 1
 
     def _write_loop(self) -> None:
+        next_flush = time.monotonic() + self.flush_interval
         while True:
-            item = self._queue.get()
+            try:
+                item = self._queue.get(timeout=max(next_flush - time.monotonic(), 0.0))
+            except queue.Empty:
+                item = ()
             if item is None:
                 return
-            topic, stamp, data = item
-            if topic == 'add':
-                self._conns[stamp] = self.writer.add_connection(stamp, data,
-                                                                typestore=self.typestore)
-                continue
-            self.writer.write(self._conns[topic], stamp, data)
-            self.written += 1
+            if item:
+                topic, stamp, data = item
+                if topic == 'add':
+                    self._conns[stamp] = self.writer.add_connection(stamp, data,
+                                                                    typestore=self.typestore)
+                else:
+                    self.writer.write(self._conns[topic], stamp, data)
+                    self.written += 1
+            if time.monotonic() >= next_flush:
+                self._flush()
+                next_flush = time.monotonic() + self.flush_interval
+
+    def _flush(self) -> None:
+        """Close the open MCAP chunk (if it holds messages) and hand the file to the OS."""
+        storage = self.writer.storage  # rosbags' McapWriter (rosbags 0.11)
+        if storage is None or not storage.chunk.msgs:
+            return
+        storage.close_chunk()
+        storage.bio.flush()
+        self.flushes += 1
 
     def close(self) -> None:
         """Write what is queued and close the bag (its summary makes it readable)."""
@@ -111,7 +146,8 @@ class Recorder:
         self.writer.close()
 
 
-def record(out: str, topics: Sequence[str], duration: float = 0.0) -> int:
+def record(out: str, topics: Sequence[str], duration: float = 0.0,
+           flush_interval: float = FLUSH_INTERVAL_S) -> int:
     """Run the recorder until Ctrl-C, SIGTERM or ``duration`` s; return the exit status."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -123,7 +159,7 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        rec = Recorder(node, out, topics or DEFAULT_TOPICS)
+        rec = Recorder(node, out, topics or DEFAULT_TOPICS, flush_interval)
     except RecorderError as e:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -153,3 +189,63 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0) -> int:
     counts = ', '.join(f'{t}: {n}' for t, n in rec.received.items())
     print(f'wrote {out}: {rec.written} messages ({counts})')
     return 0
+
+
+class RecoverError(Exception):
+    """A bag that cannot be recovered; the message says why."""
+
+
+def recover(bag: str, out: str) -> dict:
+    """
+    Read what an unfinished MCAP bag holds (a killed recorder) into a new, complete bag.
+
+    ``bag`` is the folder (or its .mcap file).  The records are read in order with the
+    ``mcap`` stream reader, which needs no summary, up to the first one that is incomplete
+    or damaged; every message before it goes into the bag folder ``out`` (which must not
+    exist) with its log time.  Returns ``messages`` (per topic), ``bytes_read``,
+    ``bytes_total`` and ``stopped`` (why reading ended: 'end of file' or the error).
+    """
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore, Stores
+    path = bag
+    if os.path.isdir(bag):
+        files = sorted(f for f in os.listdir(bag) if f.endswith('.mcap'))
+        if len(files) != 1:
+            raise RecoverError(f'{bag}: expected one .mcap file, found {len(files)}')
+        path = os.path.join(bag, files[0])
+    if not os.path.isfile(path):
+        raise RecoverError(f'{bag}: no such bag')
+    if os.path.exists(out):
+        raise RecoverError(f'{out} exists already; choose a new output folder')
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    schemas, channels, conns, counts = {}, {}, {}, {}
+    total = os.path.getsize(path)
+    writer = None
+    stopped = 'end of file'
+    with open(path, 'rb') as f:
+        try:
+            for record in StreamReader(f, record_size_limit=1 << 30).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = (record.topic, schemas.get(record.schema_id))
+                elif isinstance(record, Message) and record.channel_id in channels:
+                    topic, msgtype = channels[record.channel_id]
+                    if writer is None:
+                        writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+                        writer.open()
+                    if topic not in conns:
+                        conns[topic] = writer.add_connection(topic, msgtype,
+                                                             typestore=typestore)
+                        counts[topic] = 0
+                    writer.write(conns[topic], record.log_time, record.data)
+                    counts[topic] += 1
+        except Exception as e:  # noqa: B902 - a truncated or damaged tail, of any kind
+            stopped = f'{type(e).__name__}: {e}'
+        read = f.tell()
+    if writer is None:
+        raise RecoverError(f'{bag}: no complete message in it ({stopped})')
+    writer.close()
+    return {'messages': counts, 'bytes_read': read, 'bytes_total': total, 'stopped': stopped}
