@@ -263,5 +263,8 @@ def read_bag(path: str, joint_names: Sequence[str] = JOINTS) -> GaitRecording:
         c = np.array(contacts)
     if not all(math.isfinite(v) for v in t):
         raise GaitDataError(f'{path}: stamps are not finite')
-    return GaitRecording(t=t - t[0], angles=np.array(angles), contacts=c,
-                         source=os.path.basename(os.path.normpath(path)))
+    name = os.path.basename(os.path.normpath(path))
+    try:
+        return GaitRecording(t=t - t[0], angles=np.array(angles), contacts=c, source=name)
+    except GaitDataError as e:  # name the whole path, as the other errors do
+        raise GaitDataError(f'{path}: {str(e)[len(name) + 2:]}') from None
