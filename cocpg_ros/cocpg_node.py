@@ -36,7 +36,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_parameters, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
@@ -111,9 +111,14 @@ class CocpgNode(Node):
             self._pub_cmd = self.create_publisher(Float64MultiArray, '~/commands', qos)
         # Diagnostics: the standard topic, depth 10 (about 1 Hz).
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_service(Trigger, '~/reset_phase', self._srv_reset_phase)
-        self.create_service(Trigger, '~/perturb', self._srv_perturb)
-        self.create_service(SetBool, '~/enable', self._srv_enable)
+        # Queue as deep as the parameter services': with the default (keep last 10) a burst
+        # of calls while the executor is busy loses calls silently (no answer at all).
+        self.create_service(Trigger, '~/reset_phase', self._srv_reset_phase,
+                            qos_profile=qos_profile_parameters)
+        self.create_service(Trigger, '~/perturb', self._srv_perturb,
+                            qos_profile=qos_profile_parameters)
+        self.create_service(SetBool, '~/enable', self._srv_enable,
+                            qos_profile=qos_profile_parameters)
 
         self._msg = JointState()
         self._msg.name = self.joint_names
