@@ -27,6 +27,7 @@ import numpy as np
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 import rclpy
+from rclpy.qos import qos_profile_parameters
 from std_srvs.srv import SetBool, Trigger
 
 NODE = '/cocpg'
@@ -188,9 +189,11 @@ class Client:
         self.set = self.node.create_client(SetParameters, f'{NODE}/set_parameters')
         self.set_atomic = self.node.create_client(SetParametersAtomically,
                                                   f'{NODE}/set_parameters_atomically')
-        self.trigger = {s: self.node.create_client(Trigger, f'{NODE}/{s}')
+        # Deep response queues: a burst's answers must not overwrite each other here.
+        deep = qos_profile_parameters
+        self.trigger = {s: self.node.create_client(Trigger, f'{NODE}/{s}', qos_profile=deep)
                         for s in ('perturb', 'reset_phase')}
-        self.enable = self.node.create_client(SetBool, f'{NODE}/enable')
+        self.enable = self.node.create_client(SetBool, f'{NODE}/enable', qos_profile=deep)
         for c in (self.set, self.set_atomic, self.enable, *self.trigger.values()):
             if not c.wait_for_service(timeout_sec=TIMEOUT_S):
                 raise SystemExit(f'fuzz_client: {c.srv_name} not available')
