@@ -102,8 +102,9 @@ def test_sigkill_of_the_recorder_loses_at_most_the_flush_interval(tmp_path):
     lost_s = (last_sent - stamps[-1]) * 1e-9
     print(f'lost the last {lost_s:.3f} s (bound {FLUSH_S + BACKLOG_S:g} s)')
     assert lost_s <= FLUSH_S + BACKLOG_S
+    # The second topic is there too (subscribed up to a discovery period later).
     phase = read_stamps_any(str(tmp_path / 'recovered'), '/cocpg/phase')
-    assert abs(len(phase) - len(stamps)) < 0.1 * len(stamps)
+    assert len(phase) > 2000 and max(phase) > last_sent - 1e9 * (FLUSH_S + BACKLOG_S)
 
 
 def read_stamps_any(bag, topic):
