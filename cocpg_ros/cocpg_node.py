@@ -34,11 +34,12 @@ from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.ros_params import descriptor as _descriptor
 from cocpg_ros.sync_wiring import SyncWiring
+from cocpg_ros.worker import init_worker
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_parameters, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
@@ -115,9 +116,14 @@ class CocpgNode(Node):
             self._pub_cmd = self.create_publisher(Float64MultiArray, '~/commands', qos)
         # Diagnostics: the standard topic, depth 10 (about 1 Hz).
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_service(Trigger, '~/reset_phase', self._srv_reset_phase)
-        self.create_service(Trigger, '~/perturb', self._srv_perturb)
-        self.create_service(SetBool, '~/enable', self._srv_enable)
+        # Queue as deep as the parameter services': with the default (keep last 10) a burst
+        # of calls while the executor is busy loses calls silently (no answer at all).
+        self.create_service(Trigger, '~/reset_phase', self._srv_reset_phase,
+                            qos_profile=qos_profile_parameters)
+        self.create_service(Trigger, '~/perturb', self._srv_perturb,
+                            qos_profile=qos_profile_parameters)
+        self.create_service(SetBool, '~/enable', self._srv_enable,
+                            qos_profile=qos_profile_parameters)
 
         self._msg = JointState()
         self._msg.name = self.joint_names
@@ -251,8 +257,8 @@ class CocpgNode(Node):
     def _start_pool(self) -> None:
         # A spawned (not forked: DDS threads) worker at low priority, warmed up at once so
         # that its imports do not compete with the sample thread when a shape changes.
-        self._pool = ProcessPoolExecutor(max_workers=1, initializer=os.nice,
-                                         initargs=(WORKER_NICENESS,),
+        self._pool = ProcessPoolExecutor(max_workers=1, initializer=init_worker,
+                                         initargs=(WORKER_NICENESS, os.getpid()),
                                          mp_context=multiprocessing.get_context('spawn'))
         self._pool.submit(is_cached, (0.0,) * 6)
 

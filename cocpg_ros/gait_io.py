@@ -240,7 +240,11 @@ def read_bag(path: str, joint_names: Sequence[str] = JOINTS, topic: str = JOINT_
     if not os.path.exists(path):
         raise GaitDataError(f'{path}: no such bag')
     if os.path.isdir(path) and not os.path.exists(os.path.join(path, 'metadata.yaml')):
-        raise GaitDataError(f'{path}: not a rosbag2 folder (no metadata.yaml)')
+        hint = ''
+        if any(f.endswith('.mcap') for f in os.listdir(path)):
+            hint = ('; an MCAP file without it is what a killed recorder leaves: '
+                    '`cocpg bag-recover` reads what it had flushed into a complete bag')
+        raise GaitDataError(f'{path}: not a rosbag2 folder (no metadata.yaml){hint}')
     ts = _typestore()
     try:
         reader = Reader(path)
@@ -286,5 +290,9 @@ def read_bag(path: str, joint_names: Sequence[str] = JOINTS, topic: str = JOINT_
         c = np.array(contacts)
     if not all(math.isfinite(v) for v in t):
         raise GaitDataError(f'{path}: stamps are not finite')
-    return GaitRecording(t=t - t[0] if relative else t, angles=np.array(angles), contacts=c,
-                         source=os.path.basename(os.path.normpath(path)))
+    name = os.path.basename(os.path.normpath(path))
+    try:
+        return GaitRecording(t=t - t[0] if relative else t, angles=np.array(angles),
+                             contacts=c, source=name)
+    except GaitDataError as e:  # name the whole path, as the other errors do
+        raise GaitDataError(f'{path}: {str(e)[len(name) + 2:]}') from None
