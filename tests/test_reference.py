@@ -158,6 +158,12 @@ def test_not_finite_target_holds_the_last_safe_reference():
     ({'max_velocity': (0.0,) * 4}, '> 0'),
     ({'max_acceleration': (1.0, 1.0, 1.0)}, '4 finite'),
     ({'lower': (math.nan,) * 4}, '4 finite'),
+    # Extreme but finite: before the ranges, max_acceleration 5e-324 made every tick raise
+    # ZeroDivisionError (a dt^2 underflows to 0), so the node published nothing at all.
+    ({'max_acceleration': (5e-324,) * 4}, 'allowed'),
+    ({'max_acceleration': (1e308,) * 4}, 'allowed'),
+    ({'max_velocity': (1e-300,) * 4}, 'allowed'),
+    ({'lower': (-1e308,) * 4, 'upper': (1e308,) * 4}, 'allowed'),
 ])
 def test_bad_limits_are_refused(kwargs, words):
     base = {'lower': DEFAULT_LIMITS.lower, 'upper': DEFAULT_LIMITS.upper,
@@ -199,23 +205,6 @@ def test_per_leg_trims_reach_their_joint_only():
     assert np.allclose(d[:, 0], 0.0) and np.allclose(d[:, 3], 0.0)
     knee = np.degrees(a[-1000:, 2])                          # right knee: 1.2 x the square
     assert np.allclose(d[:, 2], 0.2 * knee, atol=1e-6)
-
-
-@pytest.mark.parametrize('kwargs, words', [
-    ({'max_acceleration': (5e-324,) * 4}, 'allowed'),
-    ({'max_acceleration': (1e308,) * 4}, 'allowed'),
-    ({'max_velocity': (1e-300,) * 4}, 'allowed'),
-    ({'lower': (-1e308,) * 4, 'upper': (1e308,) * 4}, 'allowed'),
-])
-def test_extreme_limits_are_refused_naming_the_allowed_range(kwargs, words):
-    # Before the ranges: max_acceleration 5e-324 made every tick raise
-    # ZeroDivisionError (a dt^2 underflows to 0), so the node published nothing at all.
-    base = {'lower': DEFAULT_LIMITS.lower, 'upper': DEFAULT_LIMITS.upper,
-            'max_velocity': DEFAULT_LIMITS.max_velocity,
-            'max_acceleration': DEFAULT_LIMITS.max_acceleration}
-    base.update(kwargs)
-    with pytest.raises(ValueError, match=words):
-        Limits(**base)
 
 
 @pytest.mark.parametrize('corner', ['low', 'high'])
