@@ -101,6 +101,10 @@ def format_table(result) -> str:
              f"({result['measured_samples']} samples, {result['measured_duration_s']:.1f} s)"]
     for name, res in result['models'].items():
         lines.append(f'  {name}: {res["source"]}')
+    sources = [res['source'] for res in result['models'].values()]
+    if any(s.startswith('recorded') for s in sources) and any('fitted' in s for s in sources):
+        lines.append('  (the recorded reference is what the node ran with its parameters; the '
+                     'baseline is fitted to this recording: `cocpg fit` gives the COCPG the same)')
     lines.append('')
     head = f'{"error (deg)":28s}' + ''.join(f'{j:>12s}' for j in JOINTS)
     lines.append(head)

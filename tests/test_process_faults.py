@@ -173,7 +173,13 @@ def test_the_generator_killed_and_restarted_while_recording(tmp_path):
     stamps, _ = read_stamps(str(out), '/cocpg/reference')
     gap = np.flatnonzero(np.diff(stamps) != 1_000_000)
     assert len(gap) == 1 and np.diff(stamps)[gap[0]] > 1e9, np.diff(stamps)[gap]
-    # Nothing the probe got while the recorder ran is missing from the bag.
+    # Nothing the probe got while the recorder held each run is missing from the bag.  (The
+    # restarted publisher is matched by DDS discovery in the recorder's process on its own
+    # time: up to about a second and a half later than the probe on a busy machine; that
+    # start is DDS's, bounded here, not a loss of the recorder.)
     seen = np.array([m[0] for _, m in received], dtype=np.int64)
-    seen = seen[(seen >= stamps[0]) & (seen <= stamps[-1])]
-    assert len(np.intersect1d(seen, stamps)) >= 0.99 * len(seen)
+    for run in (stamps[:gap[0] + 1], stamps[gap[0] + 1:]):
+        held = seen[(seen >= run[0]) & (seen <= run[-1])]
+        assert len(np.intersect1d(held, run)) >= 0.99 * len(held)
+    second_seen = np.array([m[0] for _, m in second], dtype=np.int64)
+    assert stamps[gap[0] + 1] - second_seen[0] < 3_000_000_000
