@@ -162,7 +162,7 @@ def test_dropout_nan_frozen_and_clock_reset_run_free_then_relock_without_jump(be
     # Good data again, at speed 1 now: the generator ran free at the adapted 1.2 cadence, so it
     # meets the wearer 17 % slower and at any phase error up to half a stride, which the
     # bounded correction (at most 0.4 of a stride per stride) pays in up to two strides after
-    # the stride that measures the new period: it re-locks within 5 strides (seen: 2 to 4),
+    # the stride that measures the new period: it re-locks within 5 strides (seen: up to 4),
     # with no jump through it all.
     t_mono = time.monotonic()
     bench['daq'] = start_node(module='cocpg_ros.daq_node')
