@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cycle import point_on_cycle
-from .model import cardioid, oscillator_field
+from .model import cardioid, field, oscillator_field
 
 STEPS_PER_PERIOD = 240
 PERIODS = 10
@@ -43,21 +43,12 @@ class BatchCycles:
     ok: np.ndarray         # bool: locked and finite
 
 
-def _field(y, a, b, c, gamma, sigma, k):
-    x1, x2, x3, x4 = y
-    f1, f2 = oscillator_field(x1, x2, a, b, c, gamma, k)
-    f3, f4 = oscillator_field(x3, x4, a, b, c, gamma, k)
-    s_r = sigma * (x3 + x4)
-    s_l = sigma * (x1 + x2)
-    return np.stack([f1 + s_r * x2 * x2, f2 - s_r * x1 * x2, f3 + s_l * x4 * x4,
-                     f4 - s_l * x3 * x4])
-
-
 def _rk4(y, h, p):
-    k1 = _field(y, *p)
-    k2 = _field(y + 0.5 * h * k1, *p)
-    k3 = _field(y + 0.5 * h * k2, *p)
-    k4 = _field(y + h * k3, *p)
+    # model.field broadcasts: the shape parameters may be arrays, one entry per candidate.
+    k1 = field(y, p)
+    k2 = field(y + 0.5 * h * k1, p)
+    k3 = field(y + 0.5 * h * k2, p)
+    k4 = field(y + h * k3, p)
     return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
