@@ -34,6 +34,12 @@ def gap_threshold(t) -> float:
     return max(GAP_FACTOR * float(np.median(np.diff(t))), GAP_MIN_S)
 
 
+def gaps(t) -> Tuple[np.ndarray, np.ndarray]:
+    """Return the sampling gaps of ``t`` (:func:`gap_threshold`): their start and end times."""
+    g = np.nonzero(np.diff(t) > gap_threshold(t))[0]
+    return t[g], t[g + 1]
+
+
 def stride_starts(t, angles) -> np.ndarray:
     """
     Return the times (s) of the right hip's maxima (column 0): gait phase 0 of each stride.
@@ -105,8 +111,7 @@ def strides(t, angles, points: int = PHASE_POINTS, min_strides: int = 2) -> Stri
     if found:
         dur = np.diff(peaks)
         med = float(np.median(dur))
-        g = np.nonzero(np.diff(t) > gap_threshold(t))[0]
-        gap_from, gap_to = t[g], t[g + 1]
+        gap_from, gap_to = gaps(t)
         for i, (p0, d) in enumerate(zip(peaks[:-1], dur)):
             spans_gap = np.any((gap_to > p0) & (gap_from < p0 + d))
             if STRIDE_RANGE[0] * med <= d <= STRIDE_RANGE[1] * med and not spans_gap:

@@ -26,7 +26,7 @@ from typing import Dict, Optional
 import numpy as np
 
 from . import analysis
-from .compare import gap_threshold, JOINTS, strides
+from .compare import gaps, JOINTS, Strides, strides
 
 LAG_STEP = 0.005  # s, coarse grid of the lag searches
 FINE_LAG_STEP = 1e-4  # s, their refinement
@@ -37,7 +37,11 @@ def _per_joint(values) -> Dict[str, float]:
     return {j: float(v) for j, v in zip(JOINTS, values)}
 
 
-def stream_stats(t, angles) -> Dict[str, object]:
+def _strides(t, angles, st: Optional[Strides]) -> Strides:
+    return st if st is not None else strides(t, angles, min_strides=MIN_STRIDES)
+
+
+def stream_stats(t, angles, st: Optional[Strides] = None) -> Dict[str, object]:
     """
     Return stride frequency (Hz), hip time ratios, left/right phase and stride count.
 
@@ -46,7 +50,7 @@ def stream_stats(t, angles) -> Dict[str, object]:
     """
     t = np.asarray(t, float)
     angles = np.asarray(angles, float)
-    st = strides(t, angles, min_strides=MIN_STRIDES)
+    st = _strides(t, angles, st)
     tr = [analysis.time_ratio(t, angles[:, j]) for j in (0, 1)]
     return {'stride_frequency_hz': st.frequency,
             'forward_share': {'right_hip': tr[0].extension, 'left_hip': tr[1].extension},
@@ -61,8 +65,7 @@ class _Reference:
     def __init__(self, t, angles):
         self.t = np.asarray(t, float)
         self.angles = np.asarray(angles, float)
-        g = np.nonzero(np.diff(self.t) > gap_threshold(self.t))[0]
-        self.gap_from, self.gap_to = self.t[g], self.t[g + 1]
+        self.gap_from, self.gap_to = gaps(self.t)
 
     def valid(self, tt):
         """Return which times ``tt`` the reference covers (inside, not in a gap)."""
@@ -103,11 +106,11 @@ def _no_overlap(t_ref, t_meas):
                       'are they stamped on the same clock?')
 
 
-def per_stride(t_ref, ref, t_meas, meas) -> Dict[str, object]:
+def per_stride(t_ref, ref, t_meas, meas, st: Optional[Strides] = None) -> Dict[str, object]:
     """Errors with one lag per measured stride (see the module); also the differences."""
     t_meas, meas = np.asarray(t_meas, float), np.asarray(meas, float)
     r = _Reference(t_ref, ref)
-    st = strides(t_meas, meas, min_strides=MIN_STRIDES)
+    st = _strides(t_meas, meas, st)
     max_lag = 0.5 / st.frequency
     diffs, lags, skipped = [], [], 0
     for p0, d in zip(st.starts, st.durations):
@@ -138,7 +141,7 @@ def single_lag(t_ref, ref, t_meas, meas, max_lag: Optional[float] = None) -> Dic
     t_meas, meas = np.asarray(t_meas, float), np.asarray(meas, float)
     r = _Reference(t_ref, ref)
     if max_lag is None:
-        max_lag = 0.5 / strides(t_meas, meas, min_strides=MIN_STRIDES).frequency
+        max_lag = 0.5 / _strides(t_meas, meas, None).frequency
     lag = _best_lag(r, t_meas, meas[:, :2], max_lag)
     if lag is None:
         raise _no_overlap(r.t, t_meas)
@@ -158,13 +161,15 @@ def evaluate(t_ref, ref, t_meas, meas) -> Dict[str, object]:
     ``reference`` and ``measured`` stream statistics of :func:`stream_stats`.  Arrays are
     under keys that :func:`summary` leaves out of JSON.
     """
-    ps = per_stride(t_ref, ref, t_meas, meas)
-    sl = single_lag(t_ref, ref, t_meas, meas)
-    m_ref = strides(t_ref, ref, min_strides=MIN_STRIDES).samples.mean(axis=0)
-    m_meas = strides(t_meas, meas, min_strides=MIN_STRIDES).samples.mean(axis=0)
-    return {'per_stride': ps, 'single_lag': sl,
-            'mean_stride': {'mean_reference': m_ref, 'mean_measured': m_meas},
-            'reference': stream_stats(t_ref, ref), 'measured': stream_stats(t_meas, meas)}
+    # Each stream is cut into strides once, for every metric below.
+    st_ref = _strides(t_ref, ref, None)
+    st_meas = _strides(t_meas, meas, None)
+    return {'per_stride': per_stride(t_ref, ref, t_meas, meas, st_meas),
+            'single_lag': single_lag(t_ref, ref, t_meas, meas, 0.5 / st_meas.frequency),
+            'mean_stride': {'mean_reference': st_ref.samples.mean(axis=0),
+                            'mean_measured': st_meas.samples.mean(axis=0)},
+            'reference': stream_stats(t_ref, ref, st_ref),
+            'measured': stream_stats(t_meas, meas, st_meas)}
 
 
 def summary(result) -> Dict[str, object]:

@@ -90,7 +90,7 @@ def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
         res['parameters'] = params
         res['t_reference'], res['reference_angles'] = np.asarray(tr), np.asarray(angles)
         out['models'][name] = res
-    out['measured'] = ev.stream_stats(t, meas)
+    out['measured'] = res['measured']  # the same for every model: computed by evaluate
     out['t_measured'], out['measured_angles'] = t, meas
     return out
 
