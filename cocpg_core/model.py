@@ -14,14 +14,14 @@ from typing import Sequence
 
 import numpy as np
 
+from .output_map import KNEE_GAIN, KNEE_HIP_MIX, paper_angles  # noqa: F401 (re-exported)
 from .params import CocpgParams
 
 # Largest |x_i| (model coordinates) accepted as a state.  The paper's initial conditions
-# reach 152; states from this box are integrated without overflow (tests/test_integrate.py).
+# reach 152; states from this box are integrated without overflow (tests/test_model.py).
 STATE_LIMIT = 1000.0
-# Knee map of Eq. 27: knee = (KNEE_GAIN * (x2' - KNEE_HIP_MIX * x1') + theta)^2 + P3.
-KNEE_GAIN = 0.05
-KNEE_HIP_MIX = 0.8
+# Knee map of Eq. 27: knee = (KNEE_GAIN * (x2' - KNEE_HIP_MIX * x1') + theta)^2 + P3; the map
+# itself lives in output_map.py.
 
 
 def cardioid(x1, x2, a: float, b: float, c: float):
@@ -145,12 +145,7 @@ def map_angles(y, d11, d22, theta, gains=(1.0,) * 4, offsets=(0.0,) * 4):
     parameter ranges.
     """
     y = np.asarray(y, dtype=float)
-    g, o = gains, offsets
-    h_r = y[0] / d11
-    h_l = y[2] / d11
-    k_r = (KNEE_GAIN * (y[1] / d22 - KNEE_HIP_MIX * h_r) + theta) ** 2
-    k_l = (KNEE_GAIN * (y[3] / d22 - KNEE_HIP_MIX * h_l) + theta) ** 2
-    return np.array([g[0] * h_r + o[0], g[1] * h_l + o[1], g[2] * k_r + o[2], g[3] * k_l + o[3]])
+    return np.array(paper_angles(y[0], y[1], y[2], y[3], d11, d22, theta, gains, offsets))
 
 
 def joint_velocities(y, dydt, params: CocpgParams):

@@ -12,20 +12,23 @@ deterministic and testable offline.  One :meth:`Reference.tick` per sample:
 2. Ramps.  omega ramps linearly (the phase stays continuous: only the speed along the cycle
    changes); the output map (d11, d22, p1, p3, theta and the per-leg gains and offsets)
    ramps with the smootherstep.
-3. Limits.  Per joint: position limits, then a velocity and an acceleration bound.  A
-   sample that is not finite is never passed on: the last safe output is held and the
-   reference reports a fault.
+3. Limits.  The blended target goes through the :class:`~cocpg_core.limits.Limiter`
+   (per joint: position limits, then a velocity and an acceleration bound).  A sample that
+   is not finite is never passed on: the last safe output is held and the reference
+   reports a fault.
+
+The output map itself is :func:`cocpg_core.output_map.paper_angles`.
 """
 
-from dataclasses import dataclass
 import math
 from typing import List, Optional, Sequence, Tuple
 
 from .generator import Generator
-from .model import KNEE_GAIN, KNEE_HIP_MIX
+from .limits import (ACCELERATION_RANGE, braking_speed, DEFAULT_LIMITS, JOINTS,  # noqa: F401
+                     Limiter, Limits, POSITION_RANGE, VELOCITY_RANGE)
+from .output_map import paper_angles
 from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
 
-JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta') + GAIN_NAMES + OFFSET_NAMES
 DEG = math.pi / 180.0
 
@@ -39,85 +42,6 @@ def smootherstep(u: float) -> float:
     return u * u * u * (u * (6.0 * u - 15.0) + 10.0)
 
 
-def braking_speed(d: float, a: float, dt: float) -> float:
-    """
-    Return the largest speed from which braking at ``a`` stops within distance ``d``.
-
-    In whole samples of ``dt``: braking from ``v`` gives the speeds ``v, v - a dt, ...``
-    down to 0, covering ``dt * sum`` of them.  With ``n`` the largest integer such that
-    ``a dt^2 n (n + 1) / 2 <= d``, the answer is ``(d / dt + a dt n (n + 1) / 2) / (n + 1)``;
-    after one sample at that speed the braking speed of what remains is exactly ``a dt``
-    lower, so the bound never asks for more than ``a``.
-    """
-    adt2 = a * dt * dt
-    n = math.floor(math.sqrt(0.25 + 2.0 * d / adt2) - 0.5)
-    while n > 0 and adt2 * n * (n + 1) / 2.0 > d:  # guard the floor against rounding
-        n -= 1
-    return (d / dt + a * dt * n * (n + 1) / 2.0) / (n + 1)
-
-
-# Allowed ranges of the limits themselves (rad, rad/s, rad/s^2).
-POSITION_RANGE = (-math.pi, math.pi)
-VELOCITY_RANGE = (0.01, 100.0)
-ACCELERATION_RANGE = (0.1, 1e5)
-
-
-@dataclass(frozen=True)
-class Limits:
-    """
-    Per-joint output limits, in the order of ``JOINTS``; radians.
-
-    Attributes
-    ----------
-    lower, upper : tuple of 4 float
-        Position limits (rad), lower < upper, each within ``POSITION_RANGE``.
-    max_velocity : tuple of 4 float
-        Largest speed (rad/s), within ``VELOCITY_RANGE``.
-    max_acceleration : tuple of 4 float
-        Largest acceleration (rad/s^2), within ``ACCELERATION_RANGE``.
-
-    """
-
-    lower: Tuple[float, ...]
-    upper: Tuple[float, ...]
-    max_velocity: Tuple[float, ...]
-    max_acceleration: Tuple[float, ...]
-
-    def __post_init__(self):
-        for name in ('lower', 'upper', 'max_velocity', 'max_acceleration'):
-            v = getattr(self, name)
-            if len(v) != 4 or not all(isinstance(x, (int, float)) and math.isfinite(x)
-                                      for x in v):
-                raise ValueError(f'{name} needs 4 finite numbers ({", ".join(JOINTS)}), '
-                                 f'got {v!r}')
-            object.__setattr__(self, name, tuple(float(x) for x in v))
-        for j, joint in enumerate(JOINTS):
-            if not self.lower[j] < self.upper[j]:
-                raise ValueError(f'position limits of {joint}: lower {self.lower[j]:g} must be '
-                                 f'below upper {self.upper[j]:g} rad')
-            if self.max_velocity[j] <= 0.0 or self.max_acceleration[j] <= 0.0:
-                raise ValueError(f'max_velocity and max_acceleration of {joint} must be > 0')
-        # Bounded ranges keep the braking arithmetic finite (a tiny acceleration underflows
-        # a * dt^2 to 0; huge limits overflow it to infinity) and are far beyond any joint.
-        for name, (lo, hi), unit in (('lower', POSITION_RANGE, 'rad'),
-                                     ('upper', POSITION_RANGE, 'rad'),
-                                     ('max_velocity', VELOCITY_RANGE, 'rad/s'),
-                                     ('max_acceleration', ACCELERATION_RANGE, 'rad/s^2')):
-            for joint, x in zip(JOINTS, getattr(self, name)):
-                if not lo <= x <= hi:
-                    raise ValueError(f'{name} of {joint} is {x:g} {unit}; allowed: {lo:g} to '
-                                     f'{hi:g} {unit}')
-
-
-# Defaults from human gait: walking at 0.9 strides/s the default gait moves the hip at up to
-# about 3.5 rad/s and the knee at up to about 7 rad/s.  The bounds leave room for faster
-# walking and act as a backstop, not as a shaping filter (docs/NODE.md, "Limits").
-DEFAULT_LIMITS = Limits(
-    lower=(-35.0 * DEG, -35.0 * DEG, -5.0 * DEG, -5.0 * DEG),
-    upper=(60.0 * DEG, 60.0 * DEG, 90.0 * DEG, 90.0 * DEG),
-    max_velocity=(8.0, 8.0, 14.0, 14.0),
-    max_acceleration=(150.0, 150.0, 400.0, 400.0),
-)
 # Standing pose (deg): hips and knees nearly straight.
 DEFAULT_STANDING_POSE = (0.0, 0.0, 2.0, 2.0)
 
@@ -232,7 +156,6 @@ class Reference:
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
         self.set_transition_time(transition_time)
-        self.limits = limits
         self.standing_pose = self._check_pose(standing_pose)
         self.params = params
         self._gait = Generator(params, rate_hz)
@@ -246,18 +169,12 @@ class Reference:
         self._map = {n: getattr(params, n) for n in MAP_NAMES}
         self._map_from = dict(self._map)
         self._map_to = dict(self._map)
+        self._map_changed()
         self._ramp_ticks = self._ramp_len = 0
         self._steer: Optional[OmegaSteer] = None  # omega steered by the sync, if any
-        # Output state (rad, rad/s).
-        pose = [v * DEG for v in self.standing_pose]
-        self.position = [min(max(p, lo), hi) for p, lo, hi in
-                         zip(pose, limits.lower, limits.upper)]
-        self.velocity = [0.0] * 4
+        # The output (rad, rad/s) and its bounds.
+        self.limiter = Limiter(limits, self.dt, [v * DEG for v in self.standing_pose])
         self.enabled = False
-        self.fault: Optional[str] = None
-        self.limit_events = 0
-        self.limit_active = [False] * 4
-        self.ticks = 0
         if enabled:
             self.set_enabled(True)
 
@@ -270,6 +187,40 @@ class Reference:
                              f'{seconds!r}')
         self.transition_time = float(seconds)
         self._transition_ticks = max(int(round(seconds * self.rate_hz)), 1)
+
+    @property
+    def limits(self) -> Limits:
+        """Return the output limits in force."""
+        return self.limiter.limits
+
+    @limits.setter
+    def limits(self, limits: Limits) -> None:
+        self.limiter.limits = limits
+
+    @property
+    def position(self) -> List[float]:
+        """Return the last published positions (rad)."""
+        return self.limiter.position
+
+    @property
+    def velocity(self) -> List[float]:
+        """Return the last published velocities (rad/s)."""
+        return self.limiter.velocity
+
+    @property
+    def fault(self) -> Optional[str]:
+        """Return why the last safe output is held, or None."""
+        return self.limiter.fault
+
+    @property
+    def limit_events(self) -> int:
+        """Return the number of samples in which a limit acted."""
+        return self.limiter.limit_events
+
+    @property
+    def limit_active(self) -> List[bool]:
+        """Return, per joint, whether a limit acted in the last sample."""
+        return self.limiter.limit_active
 
     @staticmethod
     def _check_pose(pose):
@@ -319,7 +270,7 @@ class Reference:
         """Blend to the locked cycle at ``phase`` (hips in anti-phase)."""
         new = Generator(self._gait.params.replace(omega=self._omega), self.rate_hz,
                         phase=phase)
-        self.fault = None
+        self.limiter.clear_fault()
         self._switch_gait(new)
 
     def perturb(self, delta: Sequence[float]) -> None:
@@ -398,22 +349,23 @@ class Reference:
             s = smootherstep(u)
             for n in MAP_NAMES:
                 self._map[n] = self._map_from[n] + (self._map_to[n] - self._map_from[n]) * s
+            self._map_changed()
         if self._steer is not None:  # the sync owns omega; the output map still ramps
             self._omega = self._steer.advance(omega, self.dt)
 
     def _angles_deg(self, gen: Optional[Generator]):
         if gen is None:
             return self.standing_pose
-        x1, x2, x3, x4 = gen.state
         m = self._map
-        d11, d22, theta, p1, p3 = m['d11'], m['d22'], m['theta'], m['p1'], m['p3']
-        h_r, h_l = x1 / d11, x3 / d11
-        k_r = KNEE_GAIN * (x2 / d22 - KNEE_HIP_MIX * h_r) + theta
-        k_l = KNEE_GAIN * (x4 / d22 - KNEE_HIP_MIX * h_l) + theta
-        return (m['right_hip_gain'] * h_r + p1 + m['right_hip_offset'],
-                m['left_hip_gain'] * h_l + p1 + m['left_hip_offset'],
-                m['right_knee_gain'] * k_r * k_r + p3 + m['right_knee_offset'],
-                m['left_knee_gain'] * k_l * k_l + p3 + m['left_knee_offset'])
+        x1, x2, x3, x4 = gen.state
+        return paper_angles(x1, x2, x3, x4, m['d11'], m['d22'], m['theta'], self._gains,
+                            self._offsets)
+
+    def _map_changed(self) -> None:
+        m = self._map
+        self._gains = tuple(m[n] for n in GAIN_NAMES)
+        self._offsets = (m['p1'] + m['right_hip_offset'], m['p1'] + m['left_hip_offset'],
+                         m['p3'] + m['right_knee_offset'], m['p3'] + m['left_knee_offset'])
 
     def tick(self) -> Tuple[List[float], List[float]]:
         """
@@ -423,10 +375,8 @@ class Reference:
         safe position is held with zero velocity and ``fault`` says why; :meth:`reset_phase`
         clears it.
         """
-        self.ticks += 1
         if self.fault is not None:
-            self.velocity = [0.0] * 4
-            return self.position, self.velocity
+            return self.limiter(self.position)
         self._advance_ramps()
         target = [0.0] * 4
         weights = self._fade.weights() if self._fade else self._weights
@@ -446,71 +396,7 @@ class Reference:
                 self._sources = [self._sources[-1]]
                 self._weights = [1.0]
                 self._fade = None
-        try:
-            return self._limit([a * DEG for a in target])
-        except ArithmeticError as e:  # unreachable within the Limits ranges; hold, not raise
-            return self._hold(f'the limit stage failed ({e})')
+        return self.limiter([a * DEG for a in target])
 
     def _hold(self, why: str):
-        self.fault = why
-        self.velocity = [0.0] * 4
-        return self.position, self.velocity
-
-    def _limit(self, target: List[float]):
-        """
-        Bound the target by the position, velocity and acceleration limits, per joint.
-
-        The velocity of each sample lies in the acceleration window ``vel +- a dt``, within
-        ``+-max_velocity``, and below the braking speed of each position limit
-        (:func:`braking_speed`), so the output reaches a limit with zero speed and never
-        crosses it.  Only when the window is
-        already empty (limits narrowed live) do position and speed win over acceleration.
-        """
-        # A NaN or an infinity anywhere makes the sum non-finite (inf - inf is NaN too).
-        if not math.isfinite(target[0] + target[1] + target[2] + target[3]):
-            return self._hold('the model produced a value that is not finite')
-        lim, dt = self.limits, self.dt
-        pos, vel = self.position, self.velocity
-        new_pos, new_vel = [0.0] * 4, [0.0] * 4
-        active = self.limit_active
-        event = False
-        for j in range(4):
-            lo, hi, pj, vj = lim.lower[j], lim.upper[j], pos[j], vel[j]
-            goal = target[j]
-            acted = False
-            if goal > hi:
-                goal, acted = hi, True
-            elif goal < lo:
-                goal, acted = lo, True
-            v_want = (goal - pj) / dt
-            a = lim.max_acceleration[j]
-            adt = a * dt
-            vmax = lim.max_velocity[j]
-            # Farther from a limit than braking from vmax needs, its braking speed is above
-            # vmax and cannot bind: skip the square root (the usual case).
-            far = vmax * vmax / (2.0 * a) + 2.0 * vmax * dt
-            d_up, d_down = hi - pj, pj - lo
-            up = vmax if d_up > far else braking_speed(max(d_up, 0.0), a, dt)
-            down = vmax if d_down > far else braking_speed(max(d_down, 0.0), a, dt)
-            speed_hi = vmax if vmax < up else up        # position and speed bounds
-            speed_lo = -(vmax if vmax < down else down)
-            v_hi = vj + adt if vj + adt < speed_hi else speed_hi
-            v_lo = vj - adt if vj - adt > speed_lo else speed_lo
-            if v_lo > v_hi:
-                # No speed meets every bound (rounding at a limit, or limits narrowed live):
-                # keep the position and speed bounds, as close to the window as they allow.
-                v = speed_lo if vj < speed_lo else (speed_hi if vj > speed_hi else vj)
-            else:
-                v = v_lo if v_want < v_lo else (v_hi if v_want > v_hi else v_want)
-            if v != v_want:
-                acted = True
-            p = pj + v * dt
-            if lo <= pj <= hi and not lo <= p <= hi:  # rounding only
-                p = lo if p < lo else hi
-                v = (p - pj) / dt
-            new_pos[j], new_vel[j] = p, v
-            active[j] = acted
-            event = event or acted
-        self.limit_events += event
-        self.position, self.velocity = new_pos, new_vel
-        return new_pos, new_vel
+        return self.limiter.hold(why)

@@ -143,7 +143,7 @@ def test_not_finite_target_holds_the_last_safe_reference():
     ref = Reference(CocpgParams(), RATE)
     run(ref, 1.0)
     last = list(ref.position)
-    pos, vel = ref._limit([math.nan, 0.0, 0.0, 0.0])
+    pos, vel = ref.limiter([math.nan, 0.0, 0.0, 0.0])
     assert pos == last and vel == [0.0] * 4 and 'not finite' in ref.fault
     pos2, vel2 = run(ref, 0.5)
     assert np.all(pos2 == np.array(last)) and np.all(vel2 == 0.0)
