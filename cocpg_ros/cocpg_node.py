@@ -29,10 +29,10 @@ from typing import List
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
-from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS, Limits,
-                                  Reference)
+from cocpg_core.reference import JOINTS, Limits, Reference
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
-from cocpg_ros.ros_params import descriptor as _descriptor
+from cocpg_ros.node_params import check_array, names, NODE_NAME, NODE_PARAMS
+from cocpg_ros.ros_params import declare_table
 from cocpg_ros.sync_wiring import SyncWiring
 from cocpg_ros.worker import init_worker
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -44,28 +44,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-NODE_NAME = 'cocpg'
-# Largest perturbation component (model coordinates): the paper's pulse of 45 fits; larger
-# ones only take the model further from the cycle, where the output limits then act.
-MAX_PULSE = 50.0
 WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thread
 DEG = math.pi / 180.0
-
-DOUBLE_ARRAYS = {
-    'max_velocity': ('per-joint speed limit (rad/s), order right_hip, left_hip, right_knee, '
-                     'left_knee', list(DEFAULT_LIMITS.max_velocity)),
-    'max_acceleration': ('per-joint acceleration limit (rad/s^2), same order',
-                         list(DEFAULT_LIMITS.max_acceleration)),
-    'position_limits': ('per-joint [lower, upper] position limits (rad): 8 values, '
-                        'right_hip lower, right_hip upper, left_hip lower, ...',
-                        [v for pair in zip(DEFAULT_LIMITS.lower, DEFAULT_LIMITS.upper)
-                         for v in pair]),
-    'standing_pose': ('pose held when disabled (deg), order right_hip, left_hip, right_knee, '
-                      'left_knee', list(DEFAULT_STANDING_POSE)),
-    'perturbation': ('state pulse added by ~/perturb, in model coordinates (x1, x2, x3, x4; '
-                     'docs/MODEL.md): one unit of x1 is 1/d11 deg of right hip', [1.0, 0.0,
-                                                                                  0.0, 0.0]),
-}
 
 
 class ConfigError(ValueError):
@@ -86,9 +66,8 @@ class CocpgNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        self._double_names = ({s.name for s in PARAM_SPECS} | {'transition_time'}
-                              | SyncWiring.DOUBLE_NAMES)
-        self._array_names = set(DOUBLE_ARRAYS)
+        self._double_names = names('double')
+        self._array_names = names('double_array')
         self._accept_integer_overrides()
         self._declare()
         self._check_overrides()
@@ -150,31 +129,8 @@ class CocpgNode(Node):
                     overrides[name] = _as_doubles(overrides[name])
 
     def _declare(self):
-        d = self.declare_parameter
-        d('rate_hz', 1000, _descriptor('samples published per second (Hz); read-only',
-                                       read_only=True, lo=100, hi=2000, integer=True))
-        d('joint_names', list(JOINTS), _descriptor(
-            'names in the JointState, in the order right hip, left hip, right knee, left knee;'
-            ' read-only', read_only=True))
-        for s in PARAM_SPECS:
-            d(s.name, s.default, _descriptor(f'{s.description} ({s.unit})', lo=s.low,
-                                             hi=s.high))
-        d('transition_time', 1.0, _descriptor(
-            'seconds over which parameter changes, reset_phase, perturb and enable blend (s)',
-            lo=0.05, hi=10.0))
-        for name, (desc, default) in DOUBLE_ARRAYS.items():
-            d(name, default, _descriptor(desc))
-        d('publish_forward_command', False, _descriptor(
-            'also publish the positions as std_msgs/Float64MultiArray on ~/commands (for '
-            'ros2_control forward-command position controllers); read-only', read_only=True))
-        d('realtime_priority', 0, _descriptor(
-            'SCHED_FIFO priority of the sample thread (1..98; 0 = normal scheduling). Needs '
-            'CAP_SYS_NICE or an rtprio limit; if refused the node warns and runs normally; '
-            'read-only', read_only=True, lo=0, hi=98, integer=True))
-        d('start_enabled', True, _descriptor(
-            'start walking (blending in from the standing pose) instead of standing; '
-            'read-only', read_only=True))
-        SyncWiring.declare(self)
+        # Every parameter, with its descriptor, from the one table (cocpg_ros/node_params.py).
+        declare_table(self, NODE_PARAMS)
 
     def _check_overrides(self):
         overrides = getattr(self, '_parameter_overrides', {}) or {}
@@ -197,13 +153,10 @@ class CocpgNode(Node):
             params = CocpgParams(**{s.name: value(s.name) for s in PARAM_SPECS})
         except ValueError as e:
             raise ConfigError(str(e)) from None
-        arrays = {}
-        for name, n in (('max_velocity', 4), ('max_acceleration', 4), ('position_limits', 8),
-                        ('standing_pose', 4), ('perturbation', 4)):
-            v = [float(x) for x in value(name)]
-            if len(v) != n or not all(math.isfinite(x) for x in v):
-                raise ConfigError(f'{name} needs {n} finite numbers, got {list(value(name))}')
-            arrays[name] = v
+        try:
+            arrays = {name: check_array(name, value(name)) for name in self._array_names}
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
         pl = arrays['position_limits']
         try:
             limits = Limits(lower=tuple(pl[0::2]), upper=tuple(pl[1::2]),
@@ -216,9 +169,6 @@ class CocpgNode(Node):
             if not limits.lower[j] <= pose <= limits.upper[j]:
                 raise ConfigError(f'standing_pose of {joint} ({arrays["standing_pose"][j]:g} '
                                   f'deg) is outside its position_limits')
-        if any(abs(v) > MAX_PULSE for v in arrays['perturbation']):
-            raise ConfigError(f'perturbation: each component must be within [-{MAX_PULSE:g}, '
-                              f'{MAX_PULSE:g}] (model coordinates; the pulse of the paper is 45)')
         try:
             self._calibrate(params.shape)
         except RuntimeError as e:

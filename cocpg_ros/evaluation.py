@@ -11,13 +11,13 @@ import datetime
 import json
 import os
 import sys
-from typing import Dict, Optional
+from typing import Dict, Optional, Tuple
 
 from cocpg_core import evaluate as ev
 from cocpg_core.compare import JOINTS, stride_starts
 from cocpg_core.fit import fit_cocpg, fit_rayleigh, FitResult, from_params
 from cocpg_core.params import CocpgParams, PARAM_SPECS
-from cocpg_ros import gait_io
+from cocpg_ros import gait_io, node_params
 import numpy as np
 
 REFERENCE_TOPIC = '/cocpg/reference'
@@ -222,12 +222,18 @@ def yaml_float(value: float) -> str:
 
 
 def write_params_file(params: CocpgParams, path: str, comment: str = '',
-                      extra: Optional[Dict[str, float]] = None) -> None:
+                      extra: Optional[Dict[str, Tuple[float, str]]] = None) -> None:
     """
     Write ``params`` as a ROS params file for node ``cocpg`` (every model parameter).
 
-    ``extra``: node parameters to add (``{name: (value, comment)}``).
+    ``extra``: node parameters to add, ``{name: (value, comment)}``; each is checked against
+    the node's parameter table (cocpg_ros/node_params.py), so a file this writes always
+    loads (ValueError names a bad one).
     """
+    for name, (value, _) in (extra or {}).items():
+        if name not in node_params.PARAMS or node_params.PARAMS[name].group == 'model':
+            raise ValueError(f'write_params_file: {name!r} is not a node parameter')
+        node_params.check_value(name, value)
     lines = ['# COCPG parameters written by cocpg fit ' +
              datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')]
     lines += [f'# {c}' for c in comment.splitlines()]

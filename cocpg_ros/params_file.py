@@ -8,19 +8,12 @@ it with PyYAML so that they need no ROS installation.
 from typing import Dict
 
 from cocpg_core.params import SPECS
+from cocpg_ros.node_params import check_value, names, NODE_NAME, ROS_PARAMETERS
 import yaml
 
-NODE_NAME = 'cocpg'
-# Parameters the node has besides the model's; the tools accept and ignore them.
-NODE_ONLY_PARAMETERS = frozenset({
-    'rate_hz', 'joint_names', 'transition_time', 'max_velocity', 'max_acceleration',
-    'position_limits', 'perturbation', 'publish_forward_command', 'use_sim_time',
-    'start_enabled', 'standing_pose', 'realtime_priority',
-    # The sync with the wearer (cocpg_ros/sync_wiring.py).
-    'sync.enabled', 'sync.joint', 'sync.timeout', 'sync.frequency_gain', 'sync.phase_gain',
-    'sync.omega_min', 'sync.omega_max', 'sync.max_omega_rate', 'sync.max_phase_correction',
-    'sync.phase_offset', 'sync.hysteresis',
-})
+# Parameters the node has besides the model's (cocpg_ros/node_params.py); the tools check
+# them and otherwise ignore them.
+NODE_ONLY_PARAMETERS = (names() - names(group='model')) | ROS_PARAMETERS
 
 
 class ParamsFileError(ValueError):
@@ -86,6 +79,13 @@ def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, fl
                     f'{path}: parameter {name} = {value!r} is invalid: allowed '
                     f'[{spec.low:g}, {spec.high:g}] {spec.unit}')
             out[name] = float(value)
-        elif name not in NODE_ONLY_PARAMETERS:
+        elif name in ROS_PARAMETERS:
+            continue
+        elif name in NODE_ONLY_PARAMETERS:
+            try:
+                check_value(name, value)
+            except ValueError as e:
+                raise ParamsFileError(f'{path}: {e}') from None
+        else:
             raise ParamsFileError(f'{path}: unknown parameter {name!r} for node {node_name!r}')
     return out

@@ -3,6 +3,27 @@
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
 
+def declare_table(node, rows) -> None:
+    """Declare every parameter of ``rows`` (cocpg_ros/node_params.py) on ``node``."""
+    for p in rows:
+        node.declare_parameter(p.name, p.default, descriptor_of(p))
+
+
+def descriptor_of(p) -> ParameterDescriptor:
+    """
+    Return the descriptor of the table row ``p`` (a :class:`~cocpg_ros.node_params.NodeParam`).
+
+    Numbers get the range rclpy enforces itself; an array's element range is in its text
+    (rclpy applies ranges to scalars only) and checked by the node.
+    """
+    ranged = p.kind in ('double', 'integer') and p.low is not None
+    text = p.text
+    if p.kind == 'double_array' and p.low is not None:
+        text += f'; each within [{p.low:g}, {p.high:g}]'
+    return descriptor(text, lo=p.low if ranged else None, hi=p.high if ranged else None,
+                      integer=p.kind == 'integer', read_only=p.read_only)
+
+
 def descriptor(description, lo=None, hi=None, integer=False, read_only=False):
     """
     Return a ParameterDescriptor; with ``lo``/``hi`` a closed range rclpy enforces itself.

@@ -16,7 +16,7 @@ from typing import Callable, Dict, List
 
 from cocpg_core.sync import PhaseHistory, PhaseSync, STATES, SYNC_SPECS, SyncConfig
 from cocpg_ros.gait_io import JOINT_TOPIC
-from cocpg_ros.ros_params import descriptor
+from cocpg_ros.node_params import names
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -30,21 +30,8 @@ SYNC_FIELDS = ('omega_hz', 'frequency_estimate_hz', 'phase_error', 'event_stamp_
 class SyncWiring:
     """The sync of one :class:`~cocpg_ros.cocpg_node.CocpgNode`."""
 
-    DOUBLE_NAMES = frozenset(PREFIX + s.name for s in SYNC_SPECS)
-    NAMES = DOUBLE_NAMES | {PREFIX + 'enabled', PREFIX + 'joint'}
-
-    @staticmethod
-    def declare(node) -> None:
-        """Declare the ``sync.*`` parameters on ``node``, each with its descriptor."""
-        d = node.declare_parameter
-        d(PREFIX + 'enabled', False, descriptor(
-            'lock omega and the phase to the measured gait on /daq/joint_states (live)'))
-        d(PREFIX + 'joint', 'right_hip', descriptor(
-            'the measured joint that drives the sync: the right or the left hip, by its name '
-            'in joint_names (its maximum flexion is the gait event)'))
-        for s in SYNC_SPECS:
-            d(PREFIX + s.name, s.default, descriptor(f'{s.description} ({s.unit})', lo=s.low,
-                                                     hi=s.high))
+    # Declared by the node from its parameter table (cocpg_ros/node_params.py).
+    NAMES = names(group='sync')
 
     @staticmethod
     def config_from(value: Callable, joint_names: List[str]) -> dict:

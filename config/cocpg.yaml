@@ -39,6 +39,7 @@ cocpg:
     perturbation: [1.0, 0.0, 0.0, 0.0]             # model coordinates, added by ~/perturb
     publish_forward_command: false                 # also ~/commands (Float64MultiArray)
     start_enabled: true        # blend from the standing pose into the gait at start
+    realtime_priority: 0       # SCHED_FIFO priority of the sample thread (0: normal; read-only)
 
     # Sync with the wearer (docs/NODE.md, "Sync with the wearer"): lock omega and the phase
     # to the measured hip on /daq/joint_states.  All live; ranges in each descriptor.

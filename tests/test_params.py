@@ -94,16 +94,3 @@ def test_params_file_wildcard_and_node_section_merge(tmp_path):
     path = _write(tmp_path, {'/**': {'ros__parameters': {'omega': 1.2, 'b': 10.0}},
                              'cocpg': {'ros__parameters': {'omega': 1.5, 'rate_hz': 1000}}})
     assert load_model_parameters(path) == {'omega': 1.5, 'b': 10.0}
-
-
-def test_node_parameters_in_the_params_file_are_the_nodes():
-    # The tools ignore the node's own parameters; the list must match what the node declares.
-    from cocpg_ros.params_file import NODE_ONLY_PARAMETERS
-    with open(os.path.join(ROOT, 'config', 'cocpg.yaml')) as f:
-        names = set(yaml.safe_load(f)['cocpg']['ros__parameters'])
-    assert names - set(SPECS) <= NODE_ONLY_PARAMETERS
-    from cocpg_ros.sync_wiring import SyncWiring
-    assert SyncWiring.NAMES <= NODE_ONLY_PARAMETERS  # the sync's, declared in sync_wiring.py
-    src = open(os.path.join(ROOT, 'cocpg_ros', 'cocpg_node.py')).read()
-    for name in NODE_ONLY_PARAMETERS - {'use_sim_time'} - SyncWiring.NAMES:
-        assert f"'{name}'" in src, name

@@ -1,0 +1,203 @@
+"""
+Every parameter of the generator node, in one declarative table.
+
+Like ``cocpg_core.params.PARAM_SPECS`` for the model (and generate_parameter_library's YAML
+for ros2_control controllers), each row says a parameter's name, type, default, range,
+unit, meaning, whether it is read-only, and, for arrays, their length and layout.  From this
+table the node declares its parameters and their descriptors (cocpg_ros/ros_params.py) and
+checks arrays, the params-file tools accept and check the node's parameters
+(cocpg_ros/params_file.py) and write them (cocpg_ros/evaluation.py), and the tests check
+that docs/NODE.md and config/cocpg.yaml hold exactly these parameters with these defaults
+(tests/test_node_params.py).  Adding a parameter is one row here plus its use.
+
+No ROS import here: the command-line tools read params files without a ROS install.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, Optional, Sequence, Tuple
+
+from cocpg_core.limits import (ACCELERATION_RANGE, DEFAULT_LIMITS, JOINTS, POSITION_RANGE,
+                               VELOCITY_RANGE)
+from cocpg_core.params import PARAM_SPECS
+from cocpg_core.reference import DEFAULT_STANDING_POSE
+from cocpg_core.sync import SYNC_SPECS
+
+NODE_NAME = 'cocpg'
+KINDS = ('double', 'integer', 'bool', 'string', 'double_array', 'string_array')
+PER_JOINT = 'per joint: ' + ', '.join(JOINTS)
+# Largest perturbation component (model coordinates): the paper's pulse of 45 fits; larger
+# ones only take the model further from the cycle, where the output limits then act.
+MAX_PULSE = 50.0
+
+
+@dataclass(frozen=True)
+class NodeParam:
+    """
+    One node parameter.
+
+    ``low``/``high`` bound a number, or each element of a ``double_array`` (rclpy enforces
+    them for numbers through the descriptor; :func:`check_array` for arrays).  ``group`` is
+    ``model`` (the COCPG's, cocpg_core.params), ``sync`` (the sync with the wearer) or
+    ``node``.
+    """
+
+    name: str
+    kind: str
+    default: object
+    description: str
+    unit: str = ''
+    low: Optional[float] = None
+    high: Optional[float] = None
+    read_only: bool = False
+    length: Optional[int] = None
+    layout: str = ''
+    group: str = 'node'
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f'{self.name}: kind {self.kind!r} is not one of {KINDS}')
+        if self.kind.endswith('_array') and len(self.default) != self.length:
+            raise ValueError(f'{self.name}: default has {len(self.default)} values, '
+                             f'length says {self.length}')
+
+    @property
+    def text(self) -> str:
+        """Return the description a user sees in ``ros2 param describe``."""
+        out = self.description
+        if self.unit:
+            out += f' ({self.unit})'
+        if self.layout:
+            out += f'; {self.length} values, {self.layout}'
+        if self.read_only:
+            out += '; read-only'
+        return out
+
+    @property
+    def live(self) -> bool:
+        """Return True if the parameter may be changed while the node runs."""
+        return not self.read_only
+
+
+def _model_rows():
+    for s in PARAM_SPECS:
+        yield NodeParam(s.name, 'double', s.default, s.description, s.unit, s.low, s.high,
+                        group='model')
+
+
+def _sync_rows():
+    yield NodeParam('sync.enabled', 'bool', False,
+                    'lock omega and the phase to the measured gait on /daq/joint_states',
+                    group='sync')
+    yield NodeParam('sync.joint', 'string', 'right_hip',
+                    'the measured joint that drives the sync: the right or the left hip, by '
+                    'its name in joint_names (its maximum flexion is the gait event)',
+                    group='sync')
+    for s in SYNC_SPECS:
+        yield NodeParam('sync.' + s.name, 'double', s.default, s.description, s.unit, s.low,
+                        s.high, group='sync')
+
+
+_LIMIT_PAIRS = [v for pair in zip(DEFAULT_LIMITS.lower, DEFAULT_LIMITS.upper) for v in pair]
+
+NODE_PARAMS: Tuple[NodeParam, ...] = tuple(_model_rows()) + (
+    NodeParam('rate_hz', 'integer', 1000, 'samples published per second', 'Hz', 100, 2000,
+              read_only=True),
+    NodeParam('joint_names', 'string_array', list(JOINTS),
+              'names in the JointState, in the order right hip, left hip, right knee, left '
+              'knee', read_only=True, length=4, layout='4 distinct non-empty names'),
+    NodeParam('transition_time', 'double', 1.0,
+              'seconds over which parameter changes, reset_phase, perturb and enable blend',
+              's', 0.05, 10.0),
+    NodeParam('max_velocity', 'double_array', list(DEFAULT_LIMITS.max_velocity),
+              'per-joint speed limit', 'rad/s', *VELOCITY_RANGE, length=4, layout=PER_JOINT),
+    NodeParam('max_acceleration', 'double_array', list(DEFAULT_LIMITS.max_acceleration),
+              'per-joint acceleration limit', 'rad/s^2', *ACCELERATION_RANGE, length=4,
+              layout=PER_JOINT),
+    NodeParam('position_limits', 'double_array', _LIMIT_PAIRS,
+              'per-joint [lower, upper] position limits, lower < upper', 'rad',
+              *POSITION_RANGE, length=8,
+              layout='right_hip lower, right_hip upper, left_hip lower, ...'),
+    NodeParam('standing_pose', 'double_array', list(DEFAULT_STANDING_POSE),
+              'pose held when disabled, inside the position limits', 'deg', length=4,
+              layout=PER_JOINT),
+    NodeParam('perturbation', 'double_array', [1.0, 0.0, 0.0, 0.0],
+              'state pulse added by ~/perturb, in model coordinates (docs/MODEL.md): one unit '
+              'of x1 is 1/d11 deg of right hip', '', -MAX_PULSE, MAX_PULSE, length=4,
+              layout='x1, x2, x3, x4'),
+    NodeParam('publish_forward_command', 'bool', False,
+              'also publish the positions as std_msgs/Float64MultiArray on ~/commands (for '
+              'ros2_control forward-command position controllers)', read_only=True),
+    NodeParam('realtime_priority', 'integer', 0,
+              'SCHED_FIFO priority of the sample thread (1..98; 0 = normal scheduling). Needs '
+              'CAP_SYS_NICE or an rtprio limit; if refused the node warns and runs normally',
+              '', 0, 98, read_only=True),
+    NodeParam('start_enabled', 'bool', True,
+              'start walking (blending in from the standing pose) instead of standing',
+              read_only=True),
+) + tuple(_sync_rows())
+
+PARAMS: Dict[str, NodeParam] = {p.name: p for p in NODE_PARAMS}
+# Parameters rclpy declares on every node (Jazzy); the tools accept them in a params file.
+ROS_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
+
+
+def names(kind: Optional[str] = None, group: Optional[str] = None) -> frozenset:
+    """Return the names of the parameters of ``kind`` and ``group`` (None: any)."""
+    return frozenset(p.name for p in NODE_PARAMS if (kind is None or p.kind == kind)
+                     and (group is None or p.group == group))
+
+
+def check_array(name: str, value: Sequence) -> list:
+    """
+    Return the double array ``value`` of parameter ``name`` as a list of floats.
+
+    Raises ValueError, naming the parameter, the length and the allowed range, for a wrong
+    length, a value that is not a finite number or an element outside the range.
+    """
+    p = PARAMS[name]
+    try:
+        v = [float(x) for x in value]
+    except (TypeError, ValueError):
+        v = None
+    rng = (f' within [{p.low:g}, {p.high:g}]' if p.low is not None else '')
+    unit = f' {p.unit}' if p.unit else ''
+    if v is None or len(v) != p.length or not all(math.isfinite(x) for x in v) or (
+            p.low is not None and not all(p.low <= x <= p.high for x in v)):
+        shown = list(value) if isinstance(value, (list, tuple)) else value
+        raise ValueError(f'{name} needs {p.length} finite numbers{rng}{unit} ({p.layout}), '
+                         f'got {shown}')
+    return v
+
+
+def check_value(name: str, value) -> object:
+    """
+    Return ``value`` checked against the row of ``name``, as a params file may give it.
+
+    Whole numbers are accepted for doubles (as the node does).  Raises ValueError naming
+    the parameter and what is allowed.
+    """
+    p = PARAMS[name]
+    if p.kind == 'double_array':
+        return check_array(name, value)
+    if p.kind == 'string_array':
+        if not isinstance(value, (list, tuple)) or not all(isinstance(x, str) for x in value):
+            raise ValueError(f'{name} must be a list of strings, got {value!r}')
+        return list(value)
+    if p.kind == 'bool':
+        if not isinstance(value, bool):
+            raise ValueError(f'{name} must be true or false, got {value!r}')
+        return value
+    if p.kind == 'string':
+        if not isinstance(value, str):
+            raise ValueError(f'{name} must be a string, got {value!r}')
+        return value
+    integer = p.kind == 'integer'
+    if isinstance(value, bool) or not isinstance(value, int if integer else (int, float)):
+        raise ValueError(f'{name} must be {"an integer" if integer else "a number"}, '
+                         f'got {value!r}')
+    v = int(value) if integer else float(value)
+    if not math.isfinite(v) or (p.low is not None and not p.low <= v <= p.high):
+        raise ValueError(f'{name} = {value!r} is out of range: allowed [{p.low:g}, '
+                         f'{p.high:g}] {p.unit}'.rstrip())
+    return v
