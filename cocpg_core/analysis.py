@@ -11,67 +11,14 @@ are timed; a transient longer than about 5 % of the record still can: trim it fi
 """
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-HYSTERESIS = 0.1  # fraction of the signal's range a crossing must clear
-RANGE_PERCENTILES = (5.0, 95.0)  # robust range of a signal
-MIN_STRIDE_FRACTION = 0.3  # crossings closer than this share of the median stride are spikes
+from .strides import (check_signal as _as_arrays, HYSTERESIS, MIN_STRIDE_FRACTION,  # noqa: F401
+                      RANGE_PERCENTILES, upward_crossings)
 
-
-def _as_arrays(t, x):
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if t.ndim != 1 or x.shape != t.shape:
-        raise ValueError(f't and x must be 1-D of equal length, got {t.shape} and {x.shape}')
-    if len(t) < 3 or not np.all(np.diff(t) > 0.0):
-        raise ValueError('t must hold at least 3 strictly increasing times')
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
-        raise ValueError('t and x must be finite')
-    return t, x
-
-
-def upward_crossings(t, x, level: Optional[float] = None) -> np.ndarray:
-    """
-    Return the times (s) at which ``x`` crosses ``level`` upwards, linearly interpolated.
-
-    A Schmitt trigger: a crossing counts when ``x`` rises above ``level + band`` after having
-    been below ``level - band``; its time is that of the last upward pass through ``level``
-    before.  ``level`` defaults to the middle of the robust range of ``x``
-    (``RANGE_PERCENTILES``); ``band`` is ``HYSTERESIS`` times that range, or three times the
-    noise of ``x`` (the spread of its sample-to-sample changes) if that is larger.  Crossings
-    less than ``MIN_STRIDE_FRACTION`` of the median stride after the previous one (a spike)
-    are dropped.
-    """
-    t, x = _as_arrays(t, x)
-    lo, hi = (float(v) for v in np.percentile(x, RANGE_PERCENTILES))
-    if level is None:
-        level = 0.5 * (lo + hi)
-    d = np.diff(x)
-    noise = 1.4826 * float(np.median(np.abs(d - np.median(d)))) / np.sqrt(2.0)
-    band = max(HYSTERESIS * (hi - lo), 3.0 * noise)
-    out = []
-    armed = False
-    last_up = None
-    for i in range(len(x) - 1):
-        if x[i] < level <= x[i + 1]:
-            last_up = t[i] + (level - x[i]) / (x[i + 1] - x[i]) * (t[i + 1] - t[i])
-        if x[i] < level - band:
-            armed = True
-        elif armed and x[i + 1] > level + band and last_up is not None:
-            out.append(last_up)
-            armed = False
-    out = np.array(out)
-    if len(out) > 2:
-        med = float(np.median(np.diff(out)))
-        keep = [out[0]]
-        for c in out[1:]:
-            if c - keep[-1] >= MIN_STRIDE_FRACTION * med:
-                keep.append(c)
-        out = np.array(keep)
-    return out
+# The Schmitt trigger and its constants live in strides.py (re-exported here).
 
 
 def stride_times(t, x) -> np.ndarray:

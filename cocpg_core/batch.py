@@ -25,6 +25,7 @@ import numpy as np
 
 from .cycle import point_on_cycle
 from .model import cardioid, field, oscillator_field
+from .strides import level_crossings, refined_max
 
 STEPS_PER_PERIOD = 240
 PERIODS = 10
@@ -124,16 +125,11 @@ def locked_cycles(shapes, points: int = 100) -> BatchCycles:
     return BatchCycles(states=states, period=period, left_lag=lag, ok=ok)
 
 
-def _crossings(x, level):
-    i = np.nonzero((x[:-1] < level) & (x[1:] >= level))[0]
-    return i + (level - x[i]) / (x[i + 1] - x[i])
-
-
 def _cut_period(tr, h, points):
     """Cut the last complete period out of ``tr`` (steps, 4); None if it has not locked."""
     level = 0.5 * (tr[:, 0].max() + tr[:, 0].min())
-    up_r = _crossings(tr[:, 0], level)
-    up_l = _crossings(tr[:, 2], level)
+    up_r = level_crossings(tr[:, 0], level)
+    up_l = level_crossings(tr[:, 2], level)
     if len(up_r) < 3 or len(up_l) < 2:
         return None
     lags = []
@@ -146,11 +142,7 @@ def _cut_period(tr, h, points):
         return None
     steps = up_r[-1] - up_r[-2]
     lo, hi = int(np.floor(up_r[-2])), int(np.ceil(up_r[-1]))
-    i0 = lo + int(np.argmax(tr[lo:hi + 1, 0]))
-    i0 = min(max(i0, 1), len(tr) - 2)
-    ym, y0, yp = tr[i0 - 1, 0], tr[i0, 0], tr[i0 + 1, 0]
-    den = ym - 2.0 * y0 + yp
-    t0 = i0 + (0.0 if den == 0.0 else 0.5 * (ym - yp) / den)
+    t0 = refined_max(tr[:, 0], lo, hi)
     if t0 - steps < 0.0:
         t0 += steps
     if t0 > len(tr) - 1:

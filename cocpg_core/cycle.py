@@ -16,6 +16,7 @@ import numpy as np
 from .integrate import make_rk4_step
 from .model import cardioid, field, stiffness_bound
 from .params import CocpgParams, SHAPE_NAMES
+from .strides import level_crossings, refined_max
 
 # Model-time steps per period used to find the locked cycle (RK4 error far below 1e-6).
 CALIBRATION_STEPS = 500
@@ -117,11 +118,6 @@ def point_on_cycle(a: float, b: float, c: float) -> Tuple[float, float]:
     return 0.0, 0.5 * (lo + hi)
 
 
-def _upward_crossings(t, x, level):
-    i = np.nonzero((x[:-1] < level) & (x[1:] >= level))[0]
-    return t[i] + (level - x[i]) / (x[i + 1] - x[i]) * (t[i + 1] - t[i])
-
-
 def _run(step, y, h, n):
     out = np.empty((n + 1, 4))
     out[0] = y
@@ -187,8 +183,8 @@ def _locked_cycle(shape: Tuple[float, ...]) -> LockedCycle:
         y = tuple(out[-1])
         tau = np.arange(chunk + 1) * h
         level = 0.5 * (out[:, 0].max() + out[:, 0].min())
-        up_r = _upward_crossings(tau, out[:, 0], level)
-        up_l = _upward_crossings(tau, out[:, 2], level)
+        up_r = level_crossings(out[:, 0], level) * h
+        up_l = level_crossings(out[:, 2], level) * h
         period = float(np.mean(np.diff(up_r[-6:])))
         ref = up_r[-3]
         lag = float(((up_l[up_l > ref][0] - ref) / period) % 1.0)
@@ -200,11 +196,7 @@ def _locked_cycle(shape: Tuple[float, ...]) -> LockedCycle:
     # 3. One period ending at the last maximum of x1 (phase 0), resampled on a phase grid.
     last = min(int(round(ref / h)) + steps, chunk - 1)
     lo = last - steps
-    i0 = lo + int(np.argmax(out[lo:last + 1, 0]))
-    i0 = min(max(i0, 1), chunk - 1)
-    ym, y0, yp = out[i0 - 1, 0], out[i0, 0], out[i0 + 1, 0]
-    den = ym - 2.0 * y0 + yp
-    t0 = (i0 + (0.0 if den == 0.0 else 0.5 * (ym - yp) / den)) * h
+    t0 = refined_max(out[:, 0], lo, last) * h
     phases = t0 - period + np.arange(CYCLE_SAMPLES) / CYCLE_SAMPLES * period
     states = np.column_stack([np.interp(phases, tau, out[:, j]) for j in range(4)])
     stiff = max(stiffness_bound(s, shape) for s in states)

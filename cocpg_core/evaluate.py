@@ -26,7 +26,8 @@ from typing import Dict, Optional
 import numpy as np
 
 from . import analysis
-from .compare import gaps, JOINTS, Strides, strides
+from .compare import JOINTS
+from .strides import gaps, Strides, strides
 
 LAG_STEP = 0.005  # s, coarse grid of the lag searches
 FINE_LAG_STEP = 1e-4  # s, their refinement
