@@ -176,8 +176,3 @@ class Generator:
         """Add a pulse ``delta`` (model coordinates) to the state, as in Section 3.1.2."""
         d = check_state(delta, 'perturbation')
         self.state = check_state([s + v for s, v in zip(self.state, d)], 'perturbed state')
-
-    def reset(self, phase: float = 0.0) -> None:
-        """Put the state on the locked cycle at gait phase ``phase``, hips in anti-phase."""
-        self.state = self.cycle.state_at(phase)
-        self._phase = float(phase) % 1.0

@@ -335,6 +335,14 @@ class Reference:
         """Return the gait phase of the current gait generator (right leg), in [0, 1)."""
         return self._gait.phase()
 
+    def status(self) -> dict:
+        """Return a snapshot of what the diagnostics report (take it under the caller's lock)."""
+        gen = self._gait
+        return {'enabled': self.enabled, 'in_transition': self.in_transition,
+                'omega': self._omega, 'phase': gen.phase(), 'fault': self.fault,
+                'limit_events': self.limit_events, 'limit_active': list(self.limit_active),
+                'guard_events': gen.guard_events, 'integrator_faults': gen.faults}
+
     @property
     def in_transition(self) -> bool:
         """Return True while a cross-fade or a ramp is running."""

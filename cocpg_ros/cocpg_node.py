@@ -322,14 +322,15 @@ class CocpgNode(Node):
         now = time.monotonic()
         t_prev, n_prev, lim_prev = self._window
         loop = self._sampler
-        n, lim = loop.samples, self._ref.limit_events
+        with self._lock:  # one consistent snapshot; the sample thread writes these
+            st = self._ref.status()
+        n, lim = loop.samples, st['limit_events']
         self._window = (now, n, lim)
         rate = (n - n_prev) / max(now - t_prev, 1e-9)
         p50, p99, pmax = loop.percentiles_us([0.5, 0.99, 1.0])
 
-        ref = self._ref
         level, message = DiagnosticStatus.OK, 'generating'
-        if not ref.enabled:
+        if not st['enabled']:
             message = 'standing (disabled)'
         warnings = []
         if lim - lim_prev:
@@ -341,8 +342,8 @@ class CocpgNode(Node):
             warnings.append(sync_warning)
         if warnings:
             level, message = DiagnosticStatus.WARN, '; '.join(warnings)
-        if ref.fault:
-            level, message = DiagnosticStatus.ERROR, f'holding last safe reference: {ref.fault}'
+        if st['fault']:
+            level, message = DiagnosticStatus.ERROR, f'holding last safe reference: {st["fault"]}'
         if loop.running and not loop.alive:
             level, message = DiagnosticStatus.ERROR, 'the sample loop has stopped'
         elif loop.errors:
@@ -350,17 +351,17 @@ class CocpgNode(Node):
             message += f'; {loop.errors} samples failed to publish'
         status = DiagnosticStatus(level=level, name=f'{self.get_name()}: reference generator',
                                   message=message, hardware_id=self.get_fully_qualified_name())
-        gen = ref._gait
         values = {
             'achieved_rate_hz': f'{rate:.2f}', 'rate_hz': str(self.rate_hz),
             'tick_lateness_p50_us': f'{p50:.0f}', 'tick_lateness_p99_us': f'{p99:.0f}',
             'tick_lateness_max_us': f'{pmax:.0f}',
             'limit_events': str(lim), 'limit_events_last_period': str(lim - lim_prev),
-            'limits_active': ','.join(j for j, a in zip(JOINTS, ref.limit_active) if a) or '-',
-            'integrator_guard_events': str(gen.guard_events), 'integrator_faults': str(
-                gen.faults), 'clock_reanchors': str(loop.reanchors),
-            'enabled': str(ref.enabled), 'in_transition': str(ref.in_transition),
-            'omega_hz': f'{ref._omega:.4f}', 'phase': f'{ref.phase:.3f}',
+            'limits_active': ','.join(j for j, a in zip(JOINTS, st['limit_active']) if a) or '-',
+            'integrator_guard_events': str(st['guard_events']),
+            'integrator_faults': str(st['integrator_faults']),
+            'clock_reanchors': str(loop.reanchors),
+            'enabled': str(st['enabled']), 'in_transition': str(st['in_transition']),
+            'omega_hz': f'{st["omega"]:.4f}', 'phase': f'{st["phase"]:.3f}',
             'samples_published': str(n), 'loop_errors': str(loop.errors),
         }
         values.update(self._sync.diagnostics())

@@ -100,12 +100,14 @@ def test_malformed_requests_get_a_reason_and_the_node_lives_on():
     empty_name = ParameterMsg(name='', value=ParameterValue(type=3, double_value=1.0))
     typo = ParameterMsg(name='omgea', value=ParameterValue(type=3, double_value=1.0))
     good = ParameterMsg(name='p1', value=ParameterValue(type=3, double_value=7.0))
+    # A value p1 does not have yet: had the atomic set applied its good half, p1 would be 8.
+    other = ParameterMsg(name='p1', value=ParameterValue(type=3, double_value=8.0))
     with running_node('--params-file', CONFIG, probe_name='probe_raw') as (proc, probe):
         ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=5000)
         probe.wait_for(lambda: len(probe.snapshot(ref)) > 200, 20.0, 'the first references')
         res = _raw(probe, SetParameters, 'set_parameters', [bad_type, empty_name, typo, good])
         atomic = _raw(probe, SetParametersAtomically, 'set_parameters_atomically',
-                      [good, bad_type])
+                      [other, bad_type])
         n_before = len(probe.snapshot(ref))
         time.sleep(1.0)
         alive = len(probe.snapshot(ref)) - n_before
