@@ -1,7 +1,16 @@
-"""Shared test setup: the repository root on sys.path, and paths tests use."""
+"""
+Shared test setup: the repository root on sys.path, paths tests use, and the markers.
+
+The fast part of the suite, for a developer between edits (well under a minute):
+``bash scripts/run test -m "not ros and not slow"``; the DDS/process tests alone:
+``-m ros``.  Every test module that starts processes is marked ``ros`` here, so a new one
+only has to be added to ``PROCESS_MODULES``.
+"""
 
 import os
 import sys
+
+import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if ROOT not in sys.path:
@@ -11,3 +20,30 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 80))
 SHARED = os.path.join(os.path.dirname(ROOT), 'shared')
 GAITPRINT_CSV = os.path.join(SHARED, 'gait-data', 'gaitprint', 'healthy_young.csv')
+
+# Modules whose tests start nodes or tools as separate processes (DDS, subprocess).
+PROCESS_MODULES = frozenset({
+    'test_bad_bags', 'test_bags', 'test_cli', 'test_colcon', 'test_daq_node', 'test_demo',
+    'test_evaluate_cli', 'test_hardening_params', 'test_hardening_services', 'test_long_run',
+    'test_node', 'test_node_simtime', 'test_node_startup', 'test_node_sync',
+    'test_process_faults', 'test_recorder',
+})
+# Core tests that take seconds each.
+SLOW_TESTS = frozenset({
+    'test_corners_of_the_shape_ranges_give_a_stable_gait',
+    'test_every_state_in_the_box_stays_finite_and_returns',
+    'test_b_moves_the_time_ratio_monotonically_across_38_to_62_percent',
+    'test_the_fit_never_leaves_the_parameter_ranges_and_refuses_a_non_walking_rate',
+    'test_fit_finds_per_leg_differences_where_the_data_has_them',
+    'test_fit_recovers_the_gait_of_known_parameters',
+})
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark process tests ``ros`` and the slow core tests ``slow`` (see the docstring)."""
+    for item in items:
+        module = os.path.splitext(os.path.basename(str(item.fspath)))[0]
+        if module in PROCESS_MODULES:
+            item.add_marker(pytest.mark.ros)
+        if item.originalname in SLOW_TESTS:
+            item.add_marker(pytest.mark.slow)
