@@ -4,8 +4,8 @@ import argparse
 
 import matplotlib
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
 
 # (label, module, x, y): the boxes of the data flow, left to right, top row then bottom row.
 BOXES = [
