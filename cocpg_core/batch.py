@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cycle import point_on_cycle
-from .model import cardioid, field, oscillator_field
+from .integrate import plain_rk4_step
+from .model import field, oscillator_field, oscillator_stiffness
 from .strides import level_crossings, refined_max
 
 STEPS_PER_PERIOD = 240
@@ -46,17 +47,7 @@ class BatchCycles:
 
 def _rk4(y, h, p):
     # model.field broadcasts: the shape parameters may be arrays, one entry per candidate.
-    k1 = field(y, p)
-    k2 = field(y + 0.5 * h * k1, p)
-    k3 = field(y + 0.5 * h * k2, p)
-    k4 = field(y + h * k3, p)
-    return y + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
-def _stiffness(x1, x2, a, b, c, gamma, k):
-    f, fu, fv = cardioid(x1, x2, a, b, c)
-    hess = 2.0 + 12.0 * np.abs(c) * (x1 * x1 + x2 * x2)
-    return k * hess + k * k * gamma * (np.abs(f) * hess + fu * fu + fv * fv)
+    return plain_rk4_step(lambda z: field(z, p), y, h)
 
 
 def _solo_periods(top, a, b, c, gamma, k):
@@ -64,7 +55,7 @@ def _solo_periods(top, a, b, c, gamma, k):
     n = len(a)
     x1 = np.zeros(n)
     x2 = top.copy()
-    h = SOLO_LAMBDA / _stiffness(x1, x2, a, b, c, gamma, k)
+    h = SOLO_LAMBDA / oscillator_stiffness(x1, x2, a, b, c, gamma, k)
     period = np.full(n, np.nan)
     half = np.full((2, n), np.nan)
     going_up = oscillator_field(x1, x2, a, b, c, gamma, k)[0] > 0.0

@@ -101,14 +101,21 @@ def stiffness_bound(y, shape: Sequence[float]) -> float:
     return _stiffness(x1, x2, x3, x4, a, b, c, gamma, sigma, k)
 
 
+def oscillator_stiffness(u, v, a, b, c, gamma, k):
+    """
+    Return the Jacobian bound of one uncoupled oscillator at ``(u, v)`` (floats or arrays).
+
+    ``k |H| + k^2 gamma (|F| |H| + |grad F|^2)`` with ``|H| <= 2 + 12 |c| r^2``
+    (:func:`stiffness_bound`); the shape parameters may be arrays (one per candidate).
+    """
+    f, fu, fv = cardioid(u, v, a, b, c)
+    hess = 2.0 + 12.0 * abs(c) * (u * u + v * v)
+    return k * hess + k * k * gamma * (abs(f) * hess + fu * fu + fv * fv)
+
+
 def _stiffness(x1, x2, x3, x4, a, b, c, gamma, sigma, k):
-    kkg = k * k * gamma
-    ac = 12.0 * abs(c)
-    out = 0.0
-    for u, v in ((x1, x2), (x3, x4)):
-        f, fu, fv = cardioid(u, v, a, b, c)
-        hess = 2.0 + ac * (u * u + v * v)
-        out = max(out, k * hess + kkg * (abs(f) * hess + fu * fu + fv * fv))
+    out = max(oscillator_stiffness(x1, x2, a, b, c, gamma, k),
+              oscillator_stiffness(x3, x4, a, b, c, gamma, k))
     return out + 3.0 * abs(sigma) * (x1 * x1 + x2 * x2 + x3 * x3 + x4 * x4)
 
 

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .integrate import plain_rk4_step
+
 PAPER = {'d': 0.14, 'l': 0.013, 'k': 1.0}
 STEPS_PER_PERIOD = 400
 PERIODS = 25
@@ -57,15 +59,14 @@ def rayleigh_cycles(d, l: float = PAPER['l'], k: float = PAPER['k'],  # noqa: E7
     keep = 3 * STEPS_PER_PERIOD
     total = PERIODS * STEPS_PER_PERIOD
     tail = np.empty((keep, 2, n))
+
+    def fun(z):
+        return np.array(_field(z[0], z[1], d, l, k))
+
     for i in range(total):
         if i >= total - keep:
             tail[i - (total - keep)] = (y, v)
-        k1 = _field(y, v, d, l, k)
-        k2 = _field(y + 0.5 * h * k1[0], v + 0.5 * h * k1[1], d, l, k)
-        k3 = _field(y + 0.5 * h * k2[0], v + 0.5 * h * k2[1], d, l, k)
-        k4 = _field(y + h * k3[0], v + h * k3[1], d, l, k)
-        y = y + h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-        v = v + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        y, v = plain_rk4_step(fun, np.array((y, v)), h)
     states = np.zeros((n, points, 4))
     period = np.full(n, np.nan)
     ok = np.all(np.isfinite(tail), axis=(0, 1))
