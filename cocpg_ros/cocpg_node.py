@@ -24,7 +24,6 @@ import multiprocessing
 import os
 import sys
 import threading
-import time
 from typing import List
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
@@ -111,7 +110,7 @@ class CocpgNode(Node):
         # The sample loop (its statistics are read by the diagnostics timer).
         self._sampler = FixedRateLoop(self, self.rate_hz, self._publish_sample, 'cocpg_loop',
                                       int(self.get_parameter('realtime_priority').value))
-        self._window = (time.monotonic(), 0, 0)  # wall time, samples, limit events
+        self._limit_events_seen = 0  # limit events at the last diagnostics
         self._fault_logged = False
         self._pool = None
         self.create_timer(1.0, self._publish_diagnostics)
@@ -319,51 +318,39 @@ class CocpgNode(Node):
     # -- diagnostics -----------------------------------------------------------------------
 
     def _publish_diagnostics(self):
-        now = time.monotonic()
-        t_prev, n_prev, lim_prev = self._window
-        loop = self._sampler
+        loop_level, loop_problems, loop_values = self._sampler.health()
         with self._lock:  # one consistent snapshot; the sample thread writes these
             st = self._ref.status()
-        n, lim = loop.samples, st['limit_events']
-        self._window = (now, n, lim)
-        rate = (n - n_prev) / max(now - t_prev, 1e-9)
-        p50, p99, pmax = loop.percentiles_us([0.5, 0.99, 1.0])
+        lim, lim_prev = st['limit_events'], self._limit_events_seen
+        self._limit_events_seen = lim
 
-        level, message = DiagnosticStatus.OK, 'generating'
-        if not st['enabled']:
-            message = 'standing (disabled)'
         warnings = []
         if lim - lim_prev:
             warnings.append(f'output limits acted in {lim - lim_prev} samples')
-        if loop.running and rate < 0.99 * self.rate_hz and n_prev > 0:
-            warnings.append(f'rate {rate:.1f} Hz below {self.rate_hz} Hz')
         sync_warning = self._sync.warning()
         if sync_warning:
             warnings.append(sync_warning)
-        if warnings:
-            level, message = DiagnosticStatus.WARN, '; '.join(warnings)
+        level = DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
+        message = '; '.join(warnings) or ('generating' if st['enabled'] else
+                                          'standing (disabled)')
         if st['fault']:
             level, message = DiagnosticStatus.ERROR, f'holding last safe reference: {st["fault"]}'
-        if loop.running and not loop.alive:
-            level, message = DiagnosticStatus.ERROR, 'the sample loop has stopped'
-        elif loop.errors:
-            level = max(level, DiagnosticStatus.WARN)
-            message += f'; {loop.errors} samples failed to publish'
+        if loop_level == DiagnosticStatus.ERROR:
+            level, message = loop_level, '; '.join(loop_problems)
+        elif loop_problems:
+            level = max(level, loop_level)
+            message = '; '.join([message] + loop_problems)
         status = DiagnosticStatus(level=level, name=f'{self.get_name()}: reference generator',
                                   message=message, hardware_id=self.get_fully_qualified_name())
-        values = {
-            'achieved_rate_hz': f'{rate:.2f}', 'rate_hz': str(self.rate_hz),
-            'tick_lateness_p50_us': f'{p50:.0f}', 'tick_lateness_p99_us': f'{p99:.0f}',
-            'tick_lateness_max_us': f'{pmax:.0f}',
+        values = dict(loop_values)
+        values.update({
             'limit_events': str(lim), 'limit_events_last_period': str(lim - lim_prev),
             'limits_active': ','.join(j for j, a in zip(JOINTS, st['limit_active']) if a) or '-',
             'integrator_guard_events': str(st['guard_events']),
             'integrator_faults': str(st['integrator_faults']),
-            'clock_reanchors': str(loop.reanchors),
             'enabled': str(st['enabled']), 'in_transition': str(st['in_transition']),
             'omega_hz': f'{st["omega"]:.4f}', 'phase': f'{st["phase"]:.3f}',
-            'samples_published': str(n), 'loop_errors': str(loop.errors),
-        }
+        })
         values.update(self._sync.diagnostics())
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])

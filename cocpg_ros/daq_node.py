@@ -239,20 +239,12 @@ class DaqNode(Node):
         return response
 
     def _publish_diagnostics(self):
-        loop = self._sampler
-        p50, p99, pmax = loop.percentiles_us([0.5, 0.99, 1.0])
-        level, message = DiagnosticStatus.OK, 'replaying'
-        if self.finished:
-            message = 'end of the recording (loop is false)'
-        if loop.running and not loop.alive:
-            level, message = DiagnosticStatus.ERROR, 'the sample loop has stopped'
-        elif loop.errors:
-            level, message = DiagnosticStatus.WARN, f'{loop.errors} samples failed to publish'
-        values = {'bag': self.bag, 'rate_hz': str(loop.rate_hz),
-                  'samples_published': str(loop.samples), 'tick_lateness_p50_us': f'{p50:.0f}',
-                  'tick_lateness_p99_us': f'{p99:.0f}', 'tick_lateness_max_us': f'{pmax:.0f}',
-                  'clock_reanchors': str(loop.reanchors), 'loop_errors': str(loop.errors),
-                  'speed': str(self._live['speed']), 'loop': str(self._live['loop'])}
+        level, problems, values = self._sampler.health()
+        message = 'end of the recording (loop is false)' if self.finished else 'replaying'
+        if problems:
+            message = '; '.join(problems)
+        values.update({'bag': self.bag, 'speed': str(self._live['speed']),
+                       'loop': str(self._live['loop'])})
         status = DiagnosticStatus(level=level, name=f'{self.get_name()}: gait replay',
                                   message=message, hardware_id=self.get_fully_qualified_name(),
                                   values=[KeyValue(key=k, value=v) for k, v in values.items()])

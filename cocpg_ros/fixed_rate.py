@@ -15,9 +15,10 @@ import os
 import sys
 import threading
 import time
-from typing import Callable, List, Optional
+from typing import Callable, Dict, List, Optional, Tuple
 
 from cocpg_ros.ros_params import guard_parameter_services
+from diagnostic_msgs.msg import DiagnosticStatus
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
@@ -78,6 +79,37 @@ class FixedRateLoop:
         if not late:
             return [0.0 for _ in qs]
         return [1e6 * late[min(int(q * len(late)), len(late) - 1)] for q in qs]
+
+    def health(self) -> Tuple[bytes, List[str], Dict[str, str]]:
+        """
+        Return the loop's health since the last call: ``(level, problems, values)``.
+
+        ``level`` is a DiagnosticStatus level (OK, WARN, ERROR), ``problems`` says why in
+        words, ``values`` holds the figures every node reports (achieved rate, lateness
+        percentiles, samples, re-anchors, errors).  One method for both nodes'
+        /diagnostics; call it from one place (the diagnostics timer).
+        """
+        now = time.monotonic()
+        t_prev, n_prev = getattr(self, '_health_window', (now, 0))
+        n = self.samples
+        self._health_window = (now, n)
+        rate = (n - n_prev) / max(now - t_prev, 1e-9)
+        p50, p99, pmax = self.percentiles_us([0.5, 0.99, 1.0])
+        level, problems = DiagnosticStatus.OK, []
+        if self.running and not self.alive:
+            level, problems = DiagnosticStatus.ERROR, ['the sample loop has stopped']
+        else:
+            if self.running and n_prev > 0 and rate < 0.99 * self.rate_hz:
+                problems.append(f'rate {rate:.1f} Hz below {self.rate_hz} Hz')
+            if self.errors:
+                problems.append(f'{self.errors} samples failed to publish')
+            if problems:
+                level = DiagnosticStatus.WARN
+        values = {'achieved_rate_hz': f'{rate:.2f}', 'rate_hz': str(self.rate_hz),
+                  'tick_lateness_p50_us': f'{p50:.0f}', 'tick_lateness_p99_us': f'{p99:.0f}',
+                  'tick_lateness_max_us': f'{pmax:.0f}', 'samples_published': str(n),
+                  'clock_reanchors': str(self.reanchors), 'loop_errors': str(self.errors)}
+        return level, problems, values
 
     def _set_realtime(self) -> None:
         prio = self.realtime_priority
