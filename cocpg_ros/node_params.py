@@ -15,7 +15,7 @@ No ROS import here: the command-line tools read params files without a ROS insta
 
 from dataclasses import dataclass
 import math
-from typing import Dict, Optional, Sequence, Tuple
+from typing import Callable, Dict, Optional, Sequence, Tuple
 
 from cocpg_core.limits import (ACCELERATION_RANGE, DEFAULT_LIMITS, JOINTS, POSITION_RANGE,
                                VELOCITY_RANGE)
@@ -37,9 +37,11 @@ class NodeParam:
     One node parameter.
 
     ``low``/``high`` bound a number, or each element of a ``double_array`` (rclpy enforces
-    them for numbers through the descriptor; :func:`check_array` for arrays).  ``group`` is
-    ``model`` (the COCPG's, cocpg_core.params), ``sync`` (the sync with the wearer) or
-    ``node``.
+    them for numbers through the descriptor; :func:`check_array` for arrays).  An array's
+    ``length`` is fixed, or None with ``check`` (a function that returns the checked values
+    or raises ValueError saying what is allowed) for arrays whose length varies.  ``group``
+    is ``model`` (the COCPG's, cocpg_core.params), ``sync`` (the sync with the wearer),
+    ``map`` (the output map) or ``node``.
     """
 
     name: str
@@ -53,11 +55,13 @@ class NodeParam:
     length: Optional[int] = None
     layout: str = ''
     group: str = 'node'
+    check: Optional[Callable] = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f'{self.name}: kind {self.kind!r} is not one of {KINDS}')
-        if self.kind.endswith('_array') and len(self.default) != self.length:
+        if self.kind.endswith('_array') and self.length is not None and \
+                len(self.default) != self.length:
             raise ValueError(f'{self.name}: default has {len(self.default)} values, '
                              f'length says {self.length}')
 
@@ -68,7 +72,8 @@ class NodeParam:
         if self.unit:
             out += f' ({self.unit})'
         if self.layout:
-            out += f'; {self.length} values, {self.layout}'
+            out += f'; {self.length} values, {self.layout}' if self.length else \
+                f'; {self.layout}'
         if self.read_only:
             out += '; read-only'
         return out
@@ -156,6 +161,8 @@ def check_array(name: str, value: Sequence) -> list:
     length, a value that is not a finite number or an element outside the range.
     """
     p = PARAMS[name]
+    if p.check is not None:
+        return list(p.check(name, value))
     try:
         v = [float(x) for x in value]
     except (TypeError, ValueError):
