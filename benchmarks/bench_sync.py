@@ -1,53 +1,61 @@
 """
-Measure the sync with the wearer: daq_node replays GaitPrint, cocpg_node follows it.
+Measure the sync with the wearer on any recording and on degraded versions of it.
 
-For each condition (replay speed 0.8, 1.0, 1.2, and 1.0 stepped to 1.2 mid-run) and each
-repeat: ``daq_node`` (shipped GaitPrint bag, 1 kHz, default sensor noise) and ``cocpg_node``
-(config/cocpg.yaml) run as separate processes; this script records ``/cocpg/reference``,
-``/daq/joint_states``, ``/daq/heel_contact`` and ``/cocpg/sync`` with an in-process rclpy
-node, enables ``sync.enabled`` live at ``ENABLE_AT`` s (the generator has walked at omega
-0.9 from a phase of its own until then), for the step sets the DAQ's ``speed`` to 1.2 at
-``STEP_AT`` s, and stops at ``--duration`` s.  One run per condition keeps sync off (the
-shipped fixed omega 0.9).  Figures (cocpg_core/sync_sim.py ``evaluate``; gait events = the
-recorded hip's maxima, the same event as the generator's phase 0):
+For each condition (cocpg_core/sync_sim.py ``CONDITIONS``: replay speed 0.8 / 1.0 / 1.2; stride
+timing jittered by 5 % (each stride, heel strike to heel strike, time-warped by a factor
+uniform in 0.95..1.05); hip maxima flattened (the top 20 % of each hip's range at a tenth of
+its slope); 1 deg of white noise; the left leg offset by 10 deg; a speed ramp 0.8 -> 1.2 over
+10 s; all of it at 1.2) and each repeat: ``daq_node`` replays the (degraded) recording, 1 kHz,
+default sensor noise, and ``cocpg_node`` (config/cocpg.yaml, plus ``--params``) runs as its own
+process; this script records ``/cocpg/reference``, ``/daq/joint_states``, ``/cocpg/sync`` and
+the diagnostics with an in-process rclpy node, restarts the replay (``/daq/restart``, whose
+answer gives the stamp of recording time 0), enables ``sync.enabled`` live at ``ENABLE_AT`` s
+(the generator has walked at its own omega from its own phase until then) and stops at
+``--duration`` s.  A degraded recording is written as a bag in a temporary folder; the ramp is
+baked into its time axis.  Figures (cocpg_core/sync_sim.py ``sync_figures``), against the
+right heel strikes of the recording (taken offline from it, mapped to run time by the replay;
+the sync never sees them):
 
-- strides to lock: the gait event (1 = the first after enabling, or after the step) from
-  which every |phase error| stays within 5 % of a stride;
-- phase error RMS / max (% of a stride) at the wearer's hip maxima after ``STEADY_AFTER`` s
-  of sync, and against the right heel strikes (deviation from their mean phase);
-- frequency error: the reference's median stride frequency against the measured one;
-- RMS reference - measured (deg, all four joints) from ``ENABLE_AT + STEADY_AFTER`` to the end.
+- strides to lock: the heel strike (1 = the first after enabling) from which the generator's
+  phase there stays within 5 % of a stride of its steady mean;
+- phase error RMS / max (% of a stride): that deviation, from ``STEADY_AFTER`` s after enabling;
+- omega: its standard deviation in steady walking and its largest value after enabling, as a
+  share of the cadence (the recording's stride frequency from its heel strikes times the
+  replay speed), and from the steady state on;
+- limit events of the reference in steady walking (the node's ``limit_events``);
+- RMS reference - measured (deg, all four joints) in steady walking.
 
-The best fixed-frequency run is computed offline on each run's own measured stream: the
-generator's locked cycle at a fixed omega (a grid of 0.6 to 1.3 Hz in 0.005 Hz steps) and
-at its best constant phase (100 phases): an oracle no fixed run can beat.  Medians over the
-repeats are printed as a Markdown table; ``--png`` writes the figure of the step run.
-``--offline`` runs the same conditions through cocpg_core/sync_sim.py instead of nodes.
+``--offline`` runs the same through cocpg_core/sync_sim.py (no ROS, deterministic);
+``--code DIR`` runs the nodes (or, offline, the simulator) from another checkout, to compare
+with an earlier sync; ``--heldout N`` (offline) adds the first N boys of
+/work/shared/gait-data/fda-children played as 40 strides each with 5 % jitter and 1 deg noise.
+Medians over the repeats are printed as a Markdown table; ``--png`` writes the figure of the
+first run of ``--png-condition``.
 
-    export ROS_DOMAIN_ID=62 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-    PYTHONPATH=. .venv/bin/python benchmarks/bench_sync.py --repeats 3 --png docs/img/sync.png
+    export ROS_DOMAIN_ID=72 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_sync.py --repeats 1 --png docs/img/sync.png
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_sync.py --bag my_bag --speed 1.1 --offline
 """
 
 import argparse
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
 from bench_common import child_env, ROOT, stop
-from cocpg_core.params import CocpgParams  # the repository on PYTHONPATH, as the docstring says
-from cocpg_core.reference import Reference
-from cocpg_core.sync_sim import evaluate, hip_peaks, phase_errors
+
+from cocpg_core import sync_sim as M
 import numpy as np
 
 CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
 ENABLE_AT = 4.0
-STEP_AT = 16.0
-STEADY_AFTER = 6.0  # s after enabling (or after the step) before the steady state
-CONDITIONS = (('0.8', 0.8, None), ('1.0', 1.0, None), ('1.2', 1.2, None),
-              ('1.0->1.2', 1.0, 1.2))
-OMEGA_GRID = np.arange(0.6, 1.3001, 0.005)
+STEADY_AFTER = 6.0  # s after enabling before the steady state
+DEFAULT_BAG = os.path.join(ROOT, 'bags', 'gaitprint_healthy_young')
+FDA = '/work/shared/gait-data/fda-children/gait_hip_knee_boys01-20.csv'
 
 
 def say(msg):
@@ -102,7 +110,8 @@ class Recorder:
         def diag(msg):
             for st in msg.status:
                 if self.recording and st.name.startswith('cocpg'):
-                    self.data['diag'].append({kv.key: kv.value for kv in st.values})
+                    self.data['diag'].append((time.time(),
+                                              {kv.key: kv.value for kv in st.values}))
         self.node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
@@ -129,6 +138,22 @@ class Recorder:
         if not res.successful:
             raise RuntimeError(f'{node_name} refused {name}={value}: {res.reason}')
 
+    def restart_daq(self, timeout=20.0):
+        """Call the DAQ's ~/restart; return the stamp (s) of the replay's first sample."""
+        from std_srvs.srv import Trigger
+        cli = self.node.create_client(Trigger, '/daq/restart')
+        if not cli.wait_for_service(timeout_sec=timeout):
+            raise RuntimeError('no /daq/restart service')
+        fut = cli.call_async(Trigger.Request())
+        t_end = time.monotonic() + timeout
+        while not fut.done() and time.monotonic() < t_end:
+            time.sleep(0.01)
+        res = fut.result()
+        self.node.destroy_client(cli)
+        if res is None or not res.success:
+            raise RuntimeError(f'/daq/restart failed: {res and res.message}')
+        return int(res.message.split('from stamp ')[1].split(' ')[0]) * 1e-9
+
     def reset(self):
         """Drop what was recorded."""
         for v in self.data.values():
@@ -149,17 +174,76 @@ def _arrays(rows):
     return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
 
 
-def run_node(rec, speed, step, sync, duration, phase_offset=0.0):
-    """One run with real nodes; return the streams (times: stamps / receive times, s)."""
+def other_simulator(code):
+    """Return ``simulate`` of another checkout's cocpg_core (imported under another name)."""
+    import importlib
+    import importlib.util
+    pkg = os.path.join(os.path.abspath(code), 'cocpg_core')
+    spec = importlib.util.spec_from_file_location(
+        'other_cocpg_core', os.path.join(pkg, '__init__.py'), submodule_search_locations=[pkg])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules['other_cocpg_core'] = mod
+    spec.loader.exec_module(mod)
+    return importlib.import_module('other_cocpg_core.sync_sim')
+
+
+class Condition:
+    """A (degraded) recording and its replay speed schedule (run time from the restart)."""
+
+    def __init__(self, name, rec, cond, speed, seed):
+        self.name = name
+        cond = dict(cond)
+        self.t, self.angles = M.degrade(rec.t, rec.angles, rec.contacts, seed=seed, **cond)
+        self.contacts = rec.contacts
+        sched = M.speeds_of(cond)
+        self.speeds = [(t0, v * speed) for t0, v in sched]
+        self.ramp = 'ramp' in cond
+        self.modified = any(k in cond for k in ('jitter', 'flatten', 'noise', 'left_offset',
+                                                'ramp'))
+        hs = M.heel_strikes(self.t, self.contacts)
+        self.f_rec = (len(hs) - 1) / (hs[-1] - hs[0])
+        self.replay = M.Replay(self.t, self.angles, self.speeds)
+
+    def cadence(self, t_run):
+        """Return the wearer's stride frequency (Hz) at run times ``t_run`` (s from 0)."""
+        return self.f_rec * np.array([M.rp_speed(self.speeds, x) for x in np.atleast_1d(t_run)])
+
+    def heel(self, duration):
+        """Right heel strikes in run time (s from the restart)."""
+        return M.run_times(self.replay, M.heel_strikes(self.t, self.contacts), duration)
+
+    def bag(self, folder, source):
+        """Write the condition as a bag, the ramp in its time axis; return the path and speed."""
+        from cocpg_ros.gait_io import GaitRecording, write_bag
+        if not self.modified:
+            return source, self.speeds[0][1]
+        t = self.t
+        speed = self.speeds[0][1]
+        if self.ramp:  # run time at which the replay shows each sample
+            grid = np.arange(0.0, 3.0 * t[-1], 1e-3)
+            tau = np.array([self.replay.tau(x) for x in grid])
+            t = np.interp(t, tau, grid)
+            speed = 1.0
+        path = os.path.join(folder, self.name.replace(' ', '_').replace('>', '').replace(
+            '%', 'pct').replace('+', 'p'))
+        write_bag(GaitRecording(t=t - t[0], angles=self.angles, contacts=self.contacts,
+                                source=self.name), path)
+        return path, speed
+
+
+def run_node(rec, cond, bag, speed, duration, params, code):
+    """One run with real nodes; return the streams (times in s from the replay's restart)."""
     env = child_env()
-    t_launch = t0 = time.time()
+    if code:
+        env['PYTHONPATH'] = os.path.abspath(code) + os.pathsep + env['PYTHONPATH']
+    t_launch = time.time()
     daq = subprocess.Popen([sys.executable, '-m', 'cocpg_ros.daq_node', '--ros-args', '-p',
-                            f'speed:={speed}'], env=env, stdout=subprocess.DEVNULL,
-                           stderr=subprocess.PIPE, text=True)
-    gen = subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cocpg_node', '--ros-args',
-                            '--params-file', CONFIG, '-p',
-                            f'sync.phase_offset:={phase_offset}'], env=env,
+                            f'bag:={bag}', '-p', f'speed:={speed}'], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    gen_args = ['--params-file', CONFIG] + (['--params-file', params] if params else [])
+    gen = subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cocpg_node', '--ros-args']
+                           + gen_args, env=env, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True)
     try:
         rec.reset()
         rec.recording = True
@@ -168,200 +252,225 @@ def run_node(rec, speed, step, sync, duration, phase_offset=0.0):
             if time.monotonic() > t_end:
                 raise RuntimeError('the nodes did not start publishing')
             time.sleep(0.05)
-        t0 = time.time()
-        t_on = t_step = None
+        t0 = rec.restart_daq()  # recording time 0 is shown at this stamp
+        t_on = None
         while time.time() - t0 < duration:
-            el = time.time() - t0
-            if sync and t_on is None and el >= ENABLE_AT:
+            if t_on is None and time.time() - t0 >= ENABLE_AT:
                 rec.set_param('cocpg', 'sync.enabled', True)
                 t_on = time.time()
-            if step and t_step is None and el >= STEP_AT:
-                rec.set_param('daq', 'speed', step)
-                t_step = time.time()
             time.sleep(0.01)
     finally:
         stop(gen, 'cocpg_node')
         stop(daq, 'daq_node')
-        # A busy recorder lags: take what is still queued, then stop recording.
         n, t_quiet = -1, time.monotonic()
-        while time.monotonic() - t_quiet < 1.0 and time.monotonic() - t_launch < 1e4:
+        while time.monotonic() - t_quiet < 1.0:
             if len(rec.data['meas']) != n:
                 n, t_quiet = len(rec.data['meas']), time.monotonic()
             time.sleep(0.05)
         rec.recording = False
-    for key in ('ref', 'meas'):  # messages of an earlier run still queued at the reset
-        rec.data[key] = [r for r in rec.data[key] if t_launch <= r[0] <= t0 + duration]
+    for key in ('ref', 'meas'):
+        rec.data[key] = [r for r in rec.data[key] if t0 <= r[0] <= t0 + duration]
     t_r, ref = _arrays(rec.data['ref'])
     t_m, meas = _arrays(rec.data['meas'])
-    heel = list(rec.data['heel'])  # in the order received
-    hs = [heel[i][0] for i in range(1, len(heel)) if heel[i][1][0] and not heel[i - 1][1][0]]
     t_s, sy = _arrays(rec.data['sync']) if rec.data['sync'] else (np.zeros(0), np.zeros((0, 5)))
-    return {'t_ref': t_r, 'ref': ref, 't_meas': t_m, 'meas': meas, 'heel': np.array(hs),
-            't_sync': t_s, 'sync': sy, 't0': t0, 't_on': t_on if sync else t0 + ENABLE_AT,
-            't_step': t_step, 'diag': list(rec.data['diag'])}
+    diag = list(rec.data['diag'])
+    lim_t = np.array([d[0] for d in diag]) - t0
+    lim = np.array([float(d[1].get('limit_events', 'nan')) for d in diag])
+    return {'t_ref': t_r - t0, 'ref': ref, 't_meas': t_m - t0, 'meas': meas,
+            't_omega': t_s - t0, 'omega': sy[:, 0] if len(sy) else np.zeros(0),
+            'f_hat': sy[:, 1] if len(sy) else np.zeros(0), 't_on': t_on - t0,
+            'limit_t': lim_t, 'limit': lim, 'diag': [d[1] for d in diag],
+            'load': os.getloadavg()[0], 'launch_s': t0 - t_launch}
 
 
-def run_offline(speed, step, sync, duration, phase_offset=0.0):
-    """Run the same through cocpg_core/sync_sim.py (no ROS); times from 0."""
-    from cocpg_core.sync import SyncConfig
-    from cocpg_core.sync_sim import Replay, simulate
-    from cocpg_ros.gait_io import read_bag
-    bag = read_bag(os.path.join(ROOT, 'bags', 'gaitprint_healthy_young'))
-    speeds = [(0.0, speed)] + ([(STEP_AT, step)] if step else [])
-    out = simulate(Replay(bag.t, bag.angles, speeds), duration, sync=sync,
-                   sync_from=ENABLE_AT, start_phase=0.37,
-                   config=SyncConfig(phase_offset=phase_offset))
-    contact = None
+def run_offline(cond, duration, params_file, code):
+    """Run the same through cocpg_core/sync_sim.py (no ROS), from ``--code`` if given."""
+    sim = other_simulator(code) if code else M
+    params = None
+    if params_file:
+        CocpgParams = sim.CocpgParams
+        from cocpg_ros.params_file import load_model_parameters
+        params = CocpgParams(**load_model_parameters(params_file))
+    kw = {}
+    if params_file:
+        import yaml
+        with open(params_file) as f:
+            rp = yaml.safe_load(f)['cocpg']['ros__parameters']
+        off = rp.get('sync.phase_offset', rp.get('sync', {}).get('phase_offset'))
+        if off is not None:
+            kw['config'] = sim.SyncConfig(phase_offset=float(off))
+    replay = sim.Replay(cond.t, cond.angles, cond.speeds)
+    out = sim.simulate(replay, duration, sync_from=ENABLE_AT, start_phase=0.37,
+                       params=params, **kw)
+    lim = out.get('limit_events')
     return {'t_ref': out['t'], 'ref': out['ref'], 't_meas': out['t'], 'meas': out['meas'],
-            'heel': contact, 't_sync': out['t'][::100],
-            'sync': np.column_stack([out['omega'], out['f_hat'], out['phase'], out['phase'],
-                                     out['state']])[::100],
-            't0': 0.0, 't_on': ENABLE_AT, 't_step': STEP_AT if step else None}
+            't_omega': out['t'], 'omega': out['omega'], 'f_hat': out['f_hat'],
+            't_on': ENABLE_AT, 'limit_t': out['t'] if lim is not None else None,
+            'limit': lim, 'load': os.getloadavg()[0]}
 
 
-def cycle_waveform(points=1000):
-    """Return the generator's steady output (rad, points x 4) over one stride of phase."""
-    ref = Reference(CocpgParams(omega=1.0), 1000)
-    for _ in range(8000):
-        ref.tick()
-    ph, pos = [], []
-    for _ in range(2000):
-        p, _ = ref.tick()
-        ph.append(ref.phase)
-        pos.append(p)
-    ph, pos = np.array(ph), np.array(pos)
-    order = np.argsort(ph)
-    grid = np.arange(points) / points
-    return np.column_stack([np.interp(grid, ph[order], pos[order, j], period=1.0)
+def figures(run, cond, duration):
+    """Return the figures of one run (cocpg_core.sync_sim.sync_figures) and the RMS."""
+    t_on = run['t_on']
+    res = M.sync_figures(run['t_ref'], run['ref'], cond.heel(duration + 5.0), cond.cadence,
+                         run['t_omega'], run['omega'], t_on, t_on + STEADY_AFTER,
+                         run['limit_t'], run['limit'])
+    m = run['t_ref'] > t_on + STEADY_AFTER
+    meas = np.column_stack([np.interp(run['t_ref'][m], run['t_meas'], run['meas'][:, j])
                             for j in range(4)])
-
-
-def best_fixed(run, wave, t_from):
-    """Return (RMS deg, omega Hz) of the best fixed-frequency, best-phase reference."""
-    m = run['t_meas'] > t_from
-    t, meas = run['t_meas'][m][::5], run['meas'][m][::5]
-    n = len(wave)
-    best = (np.inf, None)
-    for omega in OMEGA_GRID:
-        base = omega * (t - t[0])
-        for phi in np.arange(100) / 100.0:
-            idx = (((base + phi) % 1.0) * n).astype(int) % n
-            rms = np.sqrt(np.mean(np.degrees(wave[idx] - meas) ** 2))
-            if rms < best[0]:
-                best = (rms, omega)
-    return best
-
-
-def figures(run, label):
-    """Return the figures of one run (cocpg_core.sync_sim.evaluate)."""
-    t_from = run['t_step'] or run['t_on']
-    res = evaluate(run['t_ref'], run['ref'], run['t_meas'], run['meas'], t_from,
-                   t_from + STEADY_AFTER, heel_strikes=run['heel'])
-    rms_all = evaluate(run['t_ref'], run['ref'], run['t_meas'], run['meas'], run['t_on'],
-                       run['t_on'] + STEADY_AFTER)
-    res['rms_deg'] = rms_all['rms_deg']  # from the steady state of the first lock to the end
-    if run.get('diag'):  # what disturbed the run: the generator's clock, the measurements
+    res['rms_deg'] = float(np.sqrt(np.mean(np.degrees(run['ref'][m] - meas) ** 2)))
+    res['load'] = run['load']
+    if run.get('diag'):
         last = run['diag'][-1]
-        for key in ('clock_reanchors', 'sync_dropouts', 'sync_stamp_mismatches',
-                    'sync_clock_resets'):
+        for key in ('clock_reanchors', 'sync_dropouts', 'sync_rejected_events'):
             res[key] = int(last.get(key, -1))
-        res['lateness_max_ms'] = max(float(d.get('tick_lateness_max_us', 0)) for d in
-                                     run['diag']) * 1e-3
-        res['lateness_p99_us'] = float(np.median([float(d.get('tick_lateness_p99_us', 0))
-                                                  for d in run['diag']]))
+        res['lateness_p99_ms'] = float(np.median([float(d.get('tick_lateness_p99_us', 0))
+                                                  for d in run['diag']])) * 1e-3
     return res
 
 
-def plot(run, path):
-    """Write the figure of a run: phase error, adapted omega, right hip ref vs measured."""
+def plot(run, cond, duration, path, title):
+    """Write the figure of a run: heel-strike phase error, omega and cadence, right hip."""
     from cocpg_ros.plots import _pyplot
     plt = _pyplot()
-    t0 = run['t0']
     fig, axes = plt.subplots(3, 1, figsize=(12, 10), sharex=True)
-    ev = hip_peaks(run['t_meas'], run['meas'][:, 0])
-    err = phase_errors(ev, hip_peaks(run['t_ref'], run['ref'][:, 0]))
+    hs = cond.heel(duration + 5.0)
+    hs = hs[hs > run['t_on']]
+    err = M.phase_errors(hs, M.hip_peaks(run['t_ref'], run['ref'][:, 0]))
+    ok = np.isfinite(err)
+    steady = ok & (hs > run['t_on'] + STEADY_AFTER)
+    ang = 2 * np.pi * err[steady]
+    mean = np.arctan2(np.mean(np.sin(ang)), np.mean(np.cos(ang))) / (2 * np.pi)
+    dev = np.array([M.wrap(e - mean) for e in err[ok]])
     ax = axes[0]
-    ax.plot(ev - t0, 100 * err, 'o-')
-    ax.axhspan(-3, 3, color='g', alpha=0.15, label='target +-3 %')
-    ax.set(ylabel='phase error at hip max (% stride)', title='Sync with the wearer: enabled '
-           f'at {run["t_on"] - t0:.0f} s, replay speed 1.0 -> 1.2 at '
-           f'{(run["t_step"] or t0) - t0:.0f} s (daq_node -> cocpg_node)')
+    ax.plot(hs[ok], 100 * dev, 'o-')
+    ax.axhspan(-3, 3, color='g', alpha=0.15, label='+-3 %')
+    ax.axvline(run['t_on'], color='k', ls=':', label='sync.enabled')
+    ax.set(ylabel='phase error at right heel strike\n(% stride, minus its steady mean)',
+           title=title)
     ax.legend(loc='upper right')
     ax = axes[1]
-    if len(run['t_sync']):
-        ax.plot(run['t_sync'] - t0, run['sync'][:, 0], label='omega in force (~/sync)')
-        f_hat = run['sync'][:, 1]
-        ok = f_hat > 0
-        ax.plot(run['t_sync'][ok] - t0, f_hat[ok], '.', label='adapted frequency')
-    ax.plot(ev[1:] - t0, 1.0 / np.diff(ev), 'k+', label='measured stride frequency')
-    ax.set(ylabel='Hz')
+    t_c = np.linspace(0.0, run['t_ref'][-1], 500)
+    ax.plot(t_c, cond.cadence(t_c), 'k--', label='cadence (recording x speed)')
+    ax.fill_between(t_c, 0.9 * cond.cadence(t_c), 1.1 * cond.cadence(t_c), color='k',
+                    alpha=0.08, label='+-10 %')
+    ax.plot(run['t_omega'], run['omega'], label='omega in force')
+    ok = np.isfinite(run['f_hat']) & (run['f_hat'] > 0)
+    ax.plot(run['t_omega'][ok], run['f_hat'][ok], '.', ms=2, label='cadence estimate')
+    ax.set(ylabel='Hz', ylim=(0.3, 1.6))
     ax.legend(loc='lower right')
     ax = axes[2]
-    ax.plot(run['t_meas'] - t0, np.degrees(run['meas'][:, 0]), label='measured right hip')
-    ax.plot(run['t_ref'] - t0, np.degrees(run['ref'][:, 0]), label='reference right hip')
-    ax.set(xlabel='time (s)', ylabel='deg',
-           xlim=(run['t_on'] - t0 - 3.0, run['t_ref'][-1] - t0))
+    ax.plot(run['t_meas'], np.degrees(run['meas'][:, 0]), label='measured right hip')
+    ax.plot(run['t_ref'], np.degrees(run['ref'][:, 0]), label='reference right hip')
+    ax.set(xlabel='time from the replay start (s)', ylabel='deg',
+           xlim=(run['t_on'] - 3.0, run['t_ref'][-1]))
     ax.legend(loc='upper right')
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
+
+
+def heldout(n, duration):
+    """Offline on fda-children boys played as jittered, noisy walks (not designed on)."""
+    boys = M.read_fda_children(FDA)
+    rows = []
+    for name in list(boys)[:n]:
+        x, h, k = boys[name]
+        t, a, c = M.cycle_stream(x, h, k, 1.0, 40, jitter=0.05, seed=1)
+        a = M.add_noise(a, 1.0, 1)
+        replay = M.Replay(t, a, [(0.0, 1.0)])
+        out = M.simulate(replay, duration, sync_from=ENABLE_AT, start_phase=0.37)
+        hs = M.run_times(replay, M.heel_strikes(t, c), duration)
+        f = M.stride_frequency(t, c)
+        lim = out.get('limit_events')
+        res = M.sync_figures(out['t'], out['ref'], hs, lambda q: f + 0.0 * np.asarray(q),
+                             out['t'], out['omega'], ENABLE_AT, ENABLE_AT + STEADY_AFTER,
+                             out['t'] if lim is not None else None, lim)
+        say(f'{name}: ' + ', '.join(f'{k} {v:.3g}' if isinstance(v, float) else f'{k} {v}'
+                                    for k, v in res.items()))
+        rows.append((f'fda {name}', [res]))
+    return rows
 
 
 def main():
     """Run the conditions; print the table."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[1])
-    ap.add_argument('--repeats', type=int, default=3)
+    ap.add_argument('--bag', default=DEFAULT_BAG, help='rosbag2 folder with both hips and '
+                    'knees and heel contacts (default: the shipped GaitPrint walk)')
+    ap.add_argument('--speed', type=float, default=1.0,
+                    help='multiplies the replay speed of every condition (default 1)')
+    ap.add_argument('--repeats', type=int, default=1)
     ap.add_argument('--duration', type=float, default=32.0)
+    ap.add_argument('--params', default=None, help='a params file (cocpg fit) on top of '
+                    'config/cocpg.yaml')
     ap.add_argument('--png', default=None)
+    ap.add_argument('--png-condition', default='all at 1.2')
     ap.add_argument('--offline', action='store_true')
-    ap.add_argument('--conditions', default=','.join(c[0] for c in CONDITIONS),
-                    help='comma-separated subset of ' + ', '.join(c[0] for c in CONDITIONS))
-    ap.add_argument('--phase-offset', type=float, default=0.0,
-                    help='sync.phase_offset of the sync runs (strides; default 0)')
+    ap.add_argument('--code', default=None, help='checkout to run the nodes (or the '
+                    'simulator) from, e.g. an earlier sync')
+    ap.add_argument('--heldout', type=int, default=0)
+    ap.add_argument('--seed', type=int, default=0, help='seed of jitter and noise')
+    ap.add_argument('--conditions', default=None, help='comma-separated subset of: '
+                    + ', '.join(M.CONDITIONS))
     args = ap.parse_args()
+    if not args.speed > 0.0:
+        ap.error(f'--speed must be > 0, got {args.speed}')
+    from cocpg_ros.gait_io import GaitDataError, read_bag
+    try:
+        recording = read_bag(args.bag)
+    except GaitDataError as e:
+        ap.error(str(e))
+    if recording.contacts is None:
+        ap.error(f'{args.bag}: no heel contacts ({"/daq/heel_contact"}): the figures are '
+                 'scored against them')
+    names = args.conditions.split(',') if args.conditions else list(M.CONDITIONS)
+    for n in names:
+        if n not in M.CONDITIONS:
+            ap.error(f'unknown condition {n!r}; known: {", ".join(M.CONDITIONS)}')
     rec = None if args.offline else Recorder()
-    wave = cycle_waveform()
+    folder = tempfile.mkdtemp(prefix='bench_sync_')
     rows = []
     try:
-        for name, speed, step in (c for c in CONDITIONS if c[0] in args.conditions.split(',')):
-            on, off = [], None
-            for r in range(args.repeats + 1):
-                sync = r < args.repeats
-                say(f'{name}: {"sync on" if sync else "sync off"} run {r + 1}')
-                run = (run_offline(speed, step, sync, args.duration, args.phase_offset)
-                       if args.offline else
-                       run_node(rec, speed, step, sync, args.duration, args.phase_offset))
-                res = figures(run, name)
-                res['best_fixed_rms'], res['best_fixed_omega'] = best_fixed(
-                    run, wave, run['t_on'] + STEADY_AFTER)
+        for name in names:
+            cond = Condition(name, recording, M.CONDITIONS[name], args.speed, args.seed)
+            runs = []
+            for r in range(args.repeats):
+                say(f'{name}: run {r + 1} of {args.repeats} (load {os.getloadavg()[0]:.1f})')
+                if args.offline:
+                    run = run_offline(cond, args.duration, args.params, args.code)
+                else:
+                    bag, speed = cond.bag(folder, args.bag)
+                    run = run_node(rec, cond, bag, speed, args.duration, args.params, args.code)
+                res = figures(run, cond, args.duration)
                 say('  ' + ', '.join(f'{k} {v:.3g}' if isinstance(v, float) else f'{k} {v}'
                                      for k, v in res.items()))
-                if sync:
-                    on.append(res)
-                    if step and r == 0 and args.png:
-                        plot(run, args.png)
-                        say(f'  wrote {args.png}')
-                else:
-                    off = res
-            rows.append((name, on, off))
+                runs.append(res)
+                if args.png and r == 0 and name == args.png_condition:
+                    plot(run, cond, args.duration, args.png,
+                         f'Sync with the wearer: {name} ({os.path.basename(args.bag)}, '
+                         f'{"offline" if args.offline else "daq_node -> cocpg_node"})')
+                    say(f'  wrote {args.png}')
+            rows.append((name, runs))
+        if args.heldout:
+            rows += heldout(args.heldout, args.duration)
     finally:
         if rec is not None:
             rec.close()
+        shutil.rmtree(folder, ignore_errors=True)
 
     def med(items, key):
         vals = [i[key] for i in items if i.get(key) is not None]
         return float(np.median(vals)) if vals else float('nan')
 
-    print('| speed | strides to lock (runs) | phase error RMS % | max % | vs heel strike RMS % '
-          '| frequency error % | RMS on deg | RMS off (omega 0.9) deg | best fixed deg '
-          '(omega Hz) |')
+    print('| condition | strides to lock (runs) | phase error RMS % | max % | omega sd % '
+          '| omega max / cadence (steady) | limit events (steady) | RMS deg | load |')
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
-    for name, on, off in rows:
-        locks = ', '.join(str(i['strides_to_lock']) for i in on)
-        print(f'| {name} | {locks} | {med(on, "phase_rms_pct"):.2f} | '
-              f'{med(on, "phase_max_pct"):.1f} | {med(on, "heel_phase_rms_pct"):.2f} | '
-              f'{med(on, "frequency_error_pct"):+.2f} | {med(on, "rms_deg"):.2f} | '
-              f'{off["rms_deg"]:.2f} | {med(on, "best_fixed_rms"):.2f} '
-              f'({med(on, "best_fixed_omega"):.3f}) |')
+    for name, runs in rows:
+        locks = ', '.join(str(i['strides_to_lock']) for i in runs)
+        print(f'| {name} | {locks} | {med(runs, "heel_phase_rms_pct"):.2f} | '
+              f'{med(runs, "heel_phase_max_pct"):.1f} | {med(runs, "omega_sd_pct"):.2f} | '
+              f'{med(runs, "omega_max_ratio"):.2f} ({med(runs, "omega_steady_max_ratio"):.2f}) '
+              f'| {med(runs, "limit_events_steady"):.0f} | {med(runs, "rms_deg"):.2f} | '
+              f'{med(runs, "load"):.1f} |')
 
 
 if __name__ == '__main__':

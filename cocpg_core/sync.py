@@ -1,76 +1,114 @@
 """
-Sync with the wearer: lock the generator's stride frequency and phase to a measured hip.
+Sync with the wearer: lock the generator's stride frequency and phase to the measured hips.
 
 Pure Python, no ROS, so that it runs offline on the recordings and in tests exactly as in
-the node (docs/NODE.md, "Sync with the wearer").
+the node (docs/NODE.md, "Sync with the wearer").  Designed for wearers whose hip maxima are
+flat, doubled or noisy and whose strides vary in time; the hips only (heel contacts stay out,
+so that they remain an independent check).
 
-Estimator.  The gait event is the maximum flexion of the driving hip: the same event as
-the generator's phase 0 (maximum right hip flexion), so no wearer-specific offset is needed
-(the left hip's maximum is phase 0.5).  :class:`PeakDetector` finds it causally with a
-Schmitt trigger on the hip angle (a maximum counts once the hip has fallen ``hysteresis``
-below it, after having risen ``hysteresis`` from the last minimum) and times it by a
-parabola fitted to the samples within ``hysteresis / 2`` of the top, so that noise and
-quantisation on the flat top do not move it.  Each event k at time ``t_k`` gives:
+Gait events (:class:`HipEvents`, one per hip).  Each hip's samples are averaged into 5 ms
+bins; a Schmitt trigger (band ``hysteresis``) on the hip's midline (the middle of its range
+over the last stride and a half) cuts the signal into upper and lower half-cycles.  Each
+half-cycle gives two events: its crossing of the midline (a least-squares line through the
+bins within one band of it, where the hip moves fastest, so noise moves it least) and its
+extreme, timed as the centroid of the part of the half-cycle beyond the top (or bottom)
+quarter of the range, so that a flat or double maximum and noise move it little.  Both hips
+give eight events per stride.
 
-- the stride period ``t_k - t_(k-1)`` and so a measured stride frequency;
-- the **phase error** ``e_k = wrap(phase_gen(t_k) - phase_offset)`` in strides, in
-  [-0.5, 0.5): the generator's phase (``~/phase``) at the instant the wearer's hip peaked,
-  positive when the generator leads.
+Phase of the wearer (:class:`PhaseSync`).  The top of the driving hip (``sync.joint``) is
+the generator's phase 0 (the right hip's maximum; the left hip's is 0.5): the anchor.  The
+phase of every other event in the stride is the wearer's own, learned from the events
+themselves (its place between two anchors, averaged over strides; the other hip's top starts
+at half a stride).  Each event is so a measurement of the wearer's phase; a tracker keeps the
+phase estimate between events (``phase + cadence * (t - t_last)``) and moves it a share of
+the way to each measurement; a measurement farther than ``event_gate`` from the estimate is
+rejected as an outlier (after four rejections in a row the tracker starts afresh).
 
-Adaptation law (once per event, so the sample thread does no estimation work):
+Cadence.  Each event type gives a stride period (the time since the same event of the last
+stride); the cadence estimate follows the median of the periods of the last two strides
+(outliers beyond 30 % of it are dropped unless they repeat: a real change of speed), by
+``frequency_gain`` of the way at each period.
 
-- frequency: ``f_hat += frequency_gain * (1 / period - f_hat)``, clipped to
-  ``[omega_min, omega_max]`` (the first period after enabling sets ``f_hat`` directly);
-- phase: a phase debt ``-phase_gain * e_now`` (strides), ``e_now`` being the phase error
-  carried forward to the latest sample at ``f_hat``.  It is paid as a bounded temporary
-  frequency offset (:meth:`cocpg_core.reference.Reference.steer_omega`): the generator runs
-  at ``f_hat + debt / tau`` (``tau`` a quarter stride), the offset capped at
-  ``max_phase_correction * f_hat``, omega slewing at no more than ``max_omega_rate``; what
-  it has run ahead of ``f_hat`` is taken off the debt each sample.  So omega is continuous,
-  the phase is C1, and every output limit of the reference still applies.
+Steering (:meth:`cocpg_core.reference.Reference.steer_omega`).  At each event the generator
+is sent to run at the cadence estimate with a phase debt ``-phase_gain * e`` (``e`` the
+generator's phase minus the wearer's estimate minus ``phase_offset``, now), paid as a
+temporary frequency offset of at most ``max_phase_correction`` of the cadence: omega stays
+within +-10 % of the cadence by default and a larger debt is paid over more strides.  Until
+the first lock after enabling (or after a fault) a large error is taken out by slowing down
+(to at most ``acquire_slowdown`` below the cadence; never faster than the normal bound):
+waiting for the wearer's next stride is quicker than catching up at +10 %.  omega slews at no
+more than ``max_omega_rate``; every output limit of the reference still applies.
 
 Faults (:meth:`PhaseSync.sample`, :meth:`PhaseSync.check`): a sample that is not finite, a
 value that stays bit-identical for ``timeout`` s (a frozen sensor), no valid sample for
 ``timeout`` s (dropout) or a stamp that goes backwards (a clock reset) put the sync in the
-``free`` state: the generator keeps the last adapted frequency and runs free (no phase
-correction), and the detector starts afresh.  The next gait event with good data re-locks
-it through the same bounded correction, so there is no jump.
+``free`` state: the generator keeps the last cadence estimate and runs free (no phase
+correction), and the detectors start afresh.  Good data re-locks it through the same
+bounded correction, so there is no jump.
 """
 
-from dataclasses import dataclass, fields, replace
+from collections import deque
+from dataclasses import dataclass, fields
 import math
-from typing import Dict, List, Optional, Tuple
+from typing import Deque, Dict, List, Optional, Tuple
 
 from .params import ParamSpec, SPECS
 
-# Phase error (strides) within which the sync reports ``locked``.
+# Phase error (strides) within which the sync reports ``locked``; it reports ``tracking``
+# again only beyond twice this (a hysteresis, so that the state does not flip).
 LOCK_TOLERANCE = 0.05
 HISTORY_SECONDS = 4.0  # generator phase kept for looking up phase_gen(t_k)
 STATES = ('off', 'acquiring', 'tracking', 'locked', 'free')
 
-# The sync parameters (the node declares them as ``sync.<name>``).
+BIN_S = 0.005            # s: the hips are averaged into bins this long
+WINDOW_STRIDES = 1.5     # the hip's range is taken over this many strides
+WINDOW_DEFAULT_S = 2.0   # s: that window before a cadence is known
+WINDOW_MAX_S = 4.0       # s: bins kept
+MIN_HALF = 0.15          # strides: the shortest half-cycle (shorter: noise on the band)
+EXTREME_SHARE = 0.25     # an extreme is the centroid of the outer quarter of the range
+TRACKER_GAIN = 0.3       # share of each event's phase innovation taken by the tracker
+OFFSET_GAIN = 0.2        # share of each stride's new place of an event in its learned phase
+PERIOD_STRIDES = 1.0     # strides of period measurements whose median gives the cadence
+MEDIAN_BAND = 0.1       # the tracker's frequency stays within this of the median period
+PERIOD_OUTLIER = 0.3     # relative distance from the cadence beyond which a period is odd
+BOOST_FROM = 1.0
+BOOST_MAX = 8.0
+BOOST_GAIN = 0.25
+REJECTS_TO_RESTART = 4   # outlier events in a row after which the tracker starts afresh
+
+# The sync parameters (the node declares them as ``sync.<name>``, docs/NODE.md).
 SYNC_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('timeout', 0.2, 0.01, 5.0, 's',
               'no valid measurement (or a bit-identical one) for this long is a dropout '
-              '(or a frozen sensor): run free at the last adapted frequency'),
-    ParamSpec('frequency_gain', 1.0, 0.0, 1.0, '1',
-              'share of the stride-frequency error removed at each gait event'),
-    ParamSpec('phase_gain', 1.0, 0.0, 1.0, '1',
-              'share of the phase error removed after each gait event'),
+              '(or a frozen sensor): run free at the last cadence estimate'),
+    ParamSpec('frequency_gain', 0.03, 0.0, 1.0, '1',
+              'share of the way the cadence estimate moves to the median stride frequency '
+              'of the last two strides at each stride-period measurement (8 per stride with '
+              'both hips; 1: the median itself)'),
+    ParamSpec('phase_gain', 0.25, 0.0, 1.0, '1',
+              'share of the phase error to the wearer paid at each gait event (8 per stride '
+              'with both hips), as a temporary frequency offset'),
     ParamSpec('omega_min', 0.3, SPECS['omega'].low, SPECS['omega'].high, 'Hz',
               'lowest stride frequency the sync may set'),
     ParamSpec('omega_max', 2.0, SPECS['omega'].low, SPECS['omega'].high, 'Hz',
               'highest stride frequency the sync may set'),
     ParamSpec('max_omega_rate', 2.0, 0.01, 20.0, 'Hz/s',
               'largest rate of change of the stride frequency under sync'),
-    ParamSpec('max_phase_correction', 0.4, 0.0, 0.5, '1',
-              'largest temporary frequency offset for phase correction, as a share of the '
-              'adapted frequency'),
+    ParamSpec('max_phase_correction', 0.1, 0.0, 0.5, '1',
+              'largest frequency offset from the cadence estimate for phase correction, as a '
+              'share of it (omega stays within +-this of the cadence; more debt is paid over '
+              'more strides)'),
     ParamSpec('phase_offset', 0.0, -0.5, 0.5, 'strides',
               "generator phase wanted at the wearer's maximum hip flexion (> 0: lead)"),
     ParamSpec('hysteresis', 4.0, 0.5, 30.0, 'deg',
-              'hip swing below its maximum (and above its minimum) that confirms a gait '
-              'event; larger than the noise, smaller than half the hip range'),
+              "band of the Schmitt trigger on each hip's midline that cuts it into half-"
+              'cycles: larger than the noise, smaller than half the hip range'),
+    ParamSpec('acquire_slowdown', 0.5, 0.0, 0.8, '1',
+              'until the first lock (after enabling or a fault): largest slowdown below the '
+              'cadence estimate to wait for the wearer, as a share of it'),
+    ParamSpec('event_gate', 0.15, 0.02, 0.5, 'strides',
+              "a gait event farther than this from the tracker's phase estimate is rejected "
+              'as an outlier'),
 )
 SYNC_SPEC = {s.name: s for s in SYNC_SPECS}
 
@@ -82,7 +120,7 @@ def wrap(x: float) -> float:
 
 @dataclass(frozen=True)
 class SyncConfig:
-    """The sync's parameters (``SYNC_SPECS``), validated on construction."""
+    """The sync's parameters (``SYNC_SPECS`` and ``both_hips``), validated on construction."""
 
     timeout: float = SYNC_SPEC['timeout'].default
     frequency_gain: float = SYNC_SPEC['frequency_gain'].default
@@ -93,11 +131,18 @@ class SyncConfig:
     max_phase_correction: float = SYNC_SPEC['max_phase_correction'].default
     phase_offset: float = SYNC_SPEC['phase_offset'].default
     hysteresis: float = SYNC_SPEC['hysteresis'].default
+    acquire_slowdown: float = SYNC_SPEC['acquire_slowdown'].default
+    event_gate: float = SYNC_SPEC['event_gate'].default
+    both_hips: bool = True  # events from both hips (else the driving hip only)
 
     def __post_init__(self):
         for f in fields(self):
-            spec = SYNC_SPEC[f.name]
             v = getattr(self, f.name)
+            if f.name == 'both_hips':
+                if not isinstance(v, bool):
+                    raise ValueError(f'sync.both_hips = {v!r} is invalid: allowed true or false')
+                continue
+            spec = SYNC_SPEC[f.name]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and spec.low <= v <= spec.high):
                 raise ValueError(f'sync.{f.name} = {v!r} is invalid: allowed [{spec.low:g}, '
@@ -106,10 +151,6 @@ class SyncConfig:
         if not self.omega_min < self.omega_max:
             raise ValueError(f'sync.omega_min ({self.omega_min:g} Hz) must be below '
                              f'sync.omega_max ({self.omega_max:g} Hz)')
-
-    def replace(self, **changes) -> 'SyncConfig':
-        """Return a validated copy with ``changes`` applied."""
-        return replace(self, **changes)
 
 
 class PhaseHistory:
@@ -157,86 +198,163 @@ class PhaseHistory:
         return self.phases[i]
 
 
-class PeakDetector:
-    """Causal detection of the maxima of a hip angle (rad), timed by a parabola fit."""
+# Event kinds of one hip, in the order they come in a stride: maximum, falling midline
+# crossing, minimum, rising midline crossing.
+KINDS = ('top', 'down', 'bottom', 'up')
 
-    def __init__(self, hysteresis_rad: float, fit_seconds: float = 1.0):
-        self.h = float(hysteresis_rad)
-        self.fit_seconds = fit_seconds
+
+class HipEvents:
+    """
+    Causal gait events of one hip angle (rad): its extremes and midline crossings.
+
+    ``feed`` takes each sample and returns the events it completes as ``(time, kind)``
+    (``kind`` in ``KINDS``), each timed in the past (a crossing within a band of the
+    midline, an extreme up to a quarter stride before).
+    """
+
+    def __init__(self, band_rad: float):
+        self.band = float(band_rad)
+        self.window_s = WINDOW_DEFAULT_S
         self.reset()
 
     def reset(self) -> None:
-        """Forget everything: the next maximum needs a full rise again."""
-        self._rising = False
-        self._ext = math.inf  # the running minimum (falling) or maximum (rising)
-        self._top: List[Tuple[float, float]] = []  # samples near the running maximum
+        """Forget everything: the range must be seen again."""
+        self.bt: List[float] = []   # bin centre times (s)
+        self.bv: List[float] = []   # bin means (rad)
+        self._bin_t0: Optional[float] = None
+        self._acc = 0.0
+        self._n = 0
+        self._mid: Optional[float] = None
+        self._range = 0.0
+        self._side = 0              # +1 upper half-cycle, -1 lower, 0 not known yet
+        self._seg = -1              # index of the bin where the current half-cycle began
+        self._since_levels = 0
 
-    def feed(self, t: float, v: float) -> Optional[float]:
-        """Take one sample; return the time (s) of a maximum it confirms, else None."""
-        if not self._rising:
-            if v < self._ext:
-                self._ext = v
-            elif v > self._ext + self.h:
-                self._rising, self._ext, self._top = True, v, [(t, v)]
-            return None
-        if v > self._ext:
-            self._ext = v
-            lo = v - 0.5 * self.h
-            top = self._top
-            if top and (top[0][1] < lo or t - top[0][0] > self.fit_seconds):
-                self._top = [s for s in top if s[1] >= lo and t - s[0] <= self.fit_seconds]
-        if v >= self._ext - 0.5 * self.h:
-            self._top.append((t, v))
-            return None
-        if v < self._ext - self.h:
-            t_peak = self._fit()
-            self._rising, self._ext, self._top = False, v, []
-            return t_peak
-        return None
+    def set_cadence(self, f: Optional[float]) -> None:
+        """Take the window for the hip's range from the cadence estimate ``f`` (Hz)."""
+        if f:
+            self.window_s = min(max(WINDOW_STRIDES / f, 0.5), WINDOW_MAX_S)
 
-    def _fit(self) -> float:
-        top = self._top
-        i_max = max(range(len(top)), key=lambda i: top[i][1])
-        tc = top[i_max][0]
-        if len(top) < 5:
-            return tc
-        # Least-squares parabola v = a u^2 + b u + c, u = t - tc, by the normal equations.
-        s = [0.0] * 5
-        r = [0.0] * 3
-        for t, v in top:
-            u = t - tc
-            p = 1.0
-            for j in range(5):
-                s[j] += p
-                if j < 3:
-                    r[j] += p * v
-                p *= u
-        m = [[s[4], s[3], s[2]], [s[3], s[2], s[1]], [s[2], s[1], s[0]]]
-        det = _det3(m)
-        if det == 0.0:
-            return tc
-        a = _det3([[r[2], m[0][1], m[0][2]], [r[1], m[1][1], m[1][2]],
-                   [r[0], m[2][1], m[2][2]]]) / det
-        b = _det3([[m[0][0], r[2], m[0][2]], [m[1][0], r[1], m[1][2]],
-                   [m[2][0], r[0], m[2][2]]]) / det
-        if not a < 0.0:
-            return tc
-        u = -b / (2.0 * a)
-        return tc + min(max(u, top[0][0] - tc), top[-1][0] - tc)
+    def feed(self, t: float, v: float) -> List[Tuple[float, str]]:
+        """Take one sample ``(t s, v rad)``; return the events it completes."""
+        if self._bin_t0 is None:
+            self._bin_t0 = t
+        if t - self._bin_t0 >= BIN_S and self._n:
+            out = self._close_bin()
+            self._bin_t0 = t
+            self._acc, self._n = v, 1
+            return out
+        self._acc += v
+        self._n += 1
+        self._last_t = t
+        return []
 
+    def _close_bin(self) -> List[Tuple[float, str]]:
+        bt, bv = self.bt, self.bv
+        bt.append(self._bin_t0 + 0.5 * (self._last_t - self._bin_t0))
+        bv.append(self._acc / self._n)
+        if bt[-1] - bt[0] > WINDOW_MAX_S + 1.0:  # trim, keeping the current half-cycle
+            cut = max(min(len(bt) // 4, self._seg if self._seg > 0 else len(bt) // 4), 1)
+            del bt[:cut], bv[:cut]
+            self._seg = self._seg - cut if self._seg >= 0 else -1
+        self._since_levels += 1
+        if self._mid is None or self._since_levels >= 4:
+            self._levels()
+        if self._mid is None:
+            return []
+        v, h = bv[-1], 0.5 * self.band
+        side = 1 if v > self._mid + h else (-1 if v < self._mid - h else 0)
+        if side == 0 or side == self._side:
+            return []
+        i = len(bv) - 1
+        if self._seg >= 0 and bt[i] - bt[self._seg] < MIN_HALF * self.window_s / WINDOW_STRIDES:
+            return []  # noise across the band just after a crossing: not a half-cycle
+        out = []
+        if self._side != 0 and self._seg >= 0:
+            ext = self._extreme(self._seg, i, self._side)
+            if ext is not None:
+                out.append((ext, 'top' if self._side > 0 else 'bottom'))
+            cross = self._crossing(i)
+            if cross is not None:
+                out.append((cross, 'down' if side < 0 else 'up'))
+        self._side, self._seg = side, i
+        return out
 
-def _det3(m) -> float:
-    return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+    def _levels(self) -> None:
+        """Set the midline and range from the bins of the last window (None until seen)."""
+        self._since_levels = 0
+        bt, bv = self.bt, self.bv
+        if not bt:
+            return
+        t_from = bt[-1] - self.window_s
+        j = len(bt) - 1
+        while j > 0 and bt[j - 1] >= t_from:
+            j -= 1
+        w = bv[j:]
+        if len(w) < 8:
+            return
+        hi, lo = max(w), min(w)
+        rng = hi - lo
+        if rng < 4.0 * self.band:
+            self._mid = None if self._side == 0 else self._mid
+            return
+        if self._mid is None:
+            # Both extremes must be turns (not at the window's ends): a whole swing seen.
+            i_hi, i_lo = w.index(hi), w.index(lo)
+            n = len(w)
+            if not (2 <= i_hi < n - 2 and 2 <= i_lo < n - 2):
+                return
+        self._mid = 0.5 * (hi + lo)
+        self._range = rng
+
+    def _extreme(self, i0: int, i1: int, side: int) -> Optional[float]:
+        """Centroid (s) of the half-cycle's bins beyond the outer quarter of the range."""
+        level = self._mid + side * (0.5 - EXTREME_SHARE) * self._range
+        sw = swt = 0.0
+        bt, bv = self.bt, self.bv
+        for k in range(i0, i1):
+            w = (bv[k] - level) * side
+            if w > 0.0:
+                sw += w
+                swt += w * bt[k]
+        return swt / sw if sw > 0.0 else None
+
+    def _crossing(self, i: int) -> Optional[float]:
+        """Time (s) the hip crossed its midline: a line through the bins near it."""
+        bt, bv, mid, h = self.bt, self.bv, self._mid, self.band
+        # The bins of the last tenth of a stride within two bands of the midline (where the
+        # hip moves fastest; noise may put single bins farther out).
+        t_from = bt[i] - 0.1 * self.window_s / WINDOW_STRIDES
+        j = i
+        while j > 0 and bt[j - 1] >= t_from:
+            j -= 1
+        pts = [(bt[q], bv[q]) for q in range(j, i + 1) if abs(bv[q] - mid) <= 2.0 * h]
+        n = len(pts)
+        if n < 3:
+            return bt[i]
+        tm = sum(p[0] for p in pts) / n
+        vm = sum(p[1] for p in pts) / n
+        sxy = sxx = 0.0
+        for t, v in pts:
+            sxy += (t - tm) * (v - vm)
+            sxx += (t - tm) ** 2
+        if sxx == 0.0 or sxy == 0.0 or (sxy > 0.0) != (bv[i] > mid):
+            return bt[i]
+        t = tm + (mid - vm) * sxx / sxy
+        return min(max(t, bt[j]), bt[i])
 
 
 @dataclass(frozen=True)
 class Steer:
-    """What the sync asks of the reference: run at ``base`` Hz and add ``debt`` strides."""
+    """
+    What the sync asks of the reference: run at ``base`` Hz and add ``debt`` strides.
+
+    ``max_offset``: the largest frequency offset for paying the debt, share of ``base``.
+    """
 
     base: float
     debt: float
+    max_offset: float = SYNC_SPEC['max_phase_correction'].default
 
 
 @dataclass(frozen=True)
@@ -254,17 +372,19 @@ class PhaseSync:
     Estimator and adaptation law: hip samples in, :class:`Steer` commands out.
 
     ``sample`` takes each measurement (stamp and receive time in s on the generator's
-    clock; value in rad) with the generator's :class:`PhaseHistory`; ``check`` (called
-    periodically) detects a dropout.  Both return a :class:`Steer` when the reference must
-    change course, else None.  ``state`` is one of ``STATES``; ``reason`` says why it is
-    ``free``.
+    clock; values in rad: the driving hip and, if given, the other) with the generator's
+    :class:`PhaseHistory`; ``check`` (called periodically) detects a dropout.  Both return a
+    :class:`Steer` when the reference must change course, else None.  ``state`` is one of
+    ``STATES``; ``reason`` says why it is ``free``.  ``f_hat`` is the cadence estimate (Hz),
+    :meth:`wearer_phase` the phase estimate of the wearer at any time.
     """
 
     def __init__(self, config: SyncConfig, lock_tolerance: float = LOCK_TOLERANCE):
         self.config = config
         self.lock_tolerance = lock_tolerance
         self.event_phase = 0.0  # generator phase of the driving joint's maximum (left: 0.5)
-        self.detector = PeakDetector(math.radians(config.hysteresis))
+        self.detectors = (HipEvents(math.radians(config.hysteresis)),
+                          HipEvents(math.radians(config.hysteresis)))
         self.f_hat: Optional[float] = None
         self.state = 'off'
         self.reason = ''
@@ -273,25 +393,28 @@ class PhaseSync:
         self.counters: Dict[str, int] = dict.fromkeys(
             ('events', 'invalid_samples', 'dropouts', 'frozen', 'clock_resets',
              'stamp_mismatches', 'rejected_events'), 0)
-        self._prev_event: Optional[float] = None
         self._last_stamp: Optional[float] = None
         self._last_good_rx: Optional[float] = None
         self._last_value: Optional[float] = None
         self._same_since: Optional[float] = None
+        self._reset_estimates()
 
     # -- configuration -------------------------------------------------------------------
 
     def reconfigure(self, config: SyncConfig) -> None:
-        """Take new parameters; a new hysteresis restarts the detector."""
-        if config.hysteresis != self.config.hysteresis:
-            self.detector = PeakDetector(math.radians(config.hysteresis))
-            self._prev_event = None
+        """Take new parameters; a new hysteresis or both_hips restarts the detectors."""
+        if (config.hysteresis, config.both_hips) != (self.config.hysteresis,
+                                                     self.config.both_hips):
+            self.detectors = (HipEvents(math.radians(config.hysteresis)),
+                              HipEvents(math.radians(config.hysteresis)))
+            self._reset_estimates()
         self.config = config
         if self.f_hat is not None:
             self.f_hat = min(max(self.f_hat, config.omega_min), config.omega_max)
 
     def start(self) -> None:
         """Begin (or begin again) to acquire: forget the events, keep ``f_hat``."""
+        self._offsets = {}  # the driving hip may have changed: learn the stride afresh
         self._restart_detection()
         self.state, self.reason = 'acquiring', ''
         self._last_stamp = self._last_good_rx = None
@@ -300,24 +423,48 @@ class PhaseSync:
         """Stop: the node hands omega back to its parameter."""
         self.state, self.reason = 'off', ''
 
+    def _reset_estimates(self) -> None:
+        """Forget the event history and the wearer's phase (the offsets learned stay)."""
+        self._offsets: Dict[Tuple[int, str], Tuple[float, int]] = getattr(self, '_offsets', {})
+        self._last_of: Dict[Tuple[int, str], float] = {}
+        self._pending: List[Tuple[float, Tuple[int, str]]] = []
+        self._periods: Deque[Tuple[float, float]] = deque(maxlen=32)
+        self.f_med: Optional[float] = None
+        self._odd: Deque[float] = deque(maxlen=3)
+        self._anchor_t: Optional[float] = None
+        self._phi: Optional[float] = None   # tracker: the wearer's phase at _phi_t
+        self._phi_t = 0.0
+        self._rejects = 0
+        self._r_mean = 0.0  # the tracker's innovations: mean and mean square (strides)
+        self._r_var = 1e-4
+        self._acquired = False
+        self._locked = False
+
     def _restart_detection(self) -> None:
-        self.detector.reset()
-        self._prev_event = None
+        for d in self.detectors:
+            d.reset()
+        self._reset_estimates()
         self._last_value = self._same_since = None
 
     def _fault(self, why: str, base: Optional[float]) -> Optional[Steer]:
-        """Go free: keep the last adapted frequency, drop any phase correction."""
+        """Go free: keep the last cadence estimate, drop any phase correction."""
         self._restart_detection()
         was_free = self.state == 'free'
         self.state, self.reason = 'free', why
         if was_free:
             return None
-        return Steer(self._base(base), 0.0)
+        return Steer(self._base(base), 0.0, self.config.max_phase_correction)
 
     def _base(self, omega_now: Optional[float]) -> float:
         c = self.config
         f = self.f_hat if self.f_hat is not None else (omega_now or c.omega_min)
         return min(max(f, c.omega_min), c.omega_max)
+
+    def wearer_phase(self, t: float) -> Optional[float]:
+        """Return the phase estimate of the wearer at ``t`` (s), in [0, 1), or None."""
+        if self._phi is None or self.f_hat is None:
+            return None
+        return (self._phi + self.f_hat * (t - self._phi_t)) % 1.0
 
     # -- measurements --------------------------------------------------------------------
 
@@ -333,33 +480,34 @@ class PhaseSync:
                                f'(sync.timeout {self.config.timeout:g} s)', omega_now)
         return None
 
-    def sample(self, stamp: float, value: float, now: float,
-               history: PhaseHistory) -> Optional[Steer]:
-        """Take one measurement of the driving hip: ``stamp`` (s), ``value`` (rad)."""
+    def sample(self, stamp: float, value: float, now: float, history: PhaseHistory,
+               other: Optional[float] = None) -> Optional[Steer]:
+        """Take one measurement: ``stamp`` (s), driving hip ``value`` and ``other`` (rad)."""
         latest = history.latest()
-        steer, t_k = self.measure(stamp, value, now, latest[2] if latest else None)
-        if t_k is not None:
-            steer = self.event(t_k, history) or steer
+        steer, events = self.measure(stamp, value, now, latest[2] if latest else None, other)
+        for ev in events:
+            steer = self.event(ev, history) or steer
         return steer
 
     def measure(self, stamp: float, value: float, now: float,
-                omega_now: Optional[float] = None) -> Tuple[Optional[Steer], Optional[float]]:
+                omega_now: Optional[float] = None, other: Optional[float] = None
+                ) -> Tuple[Optional[Steer], List[Tuple[float, Tuple[int, str]]]]:
         """
-        Check one measurement and feed the detector; return ``(steer, event time)``.
+        Check one measurement and feed the detectors; return ``(steer, events)``.
 
         The part of :meth:`sample` that needs no generator history (so the node runs it
-        without holding the lock the sample thread takes); an event time, if any, then goes
-        to :meth:`event`.
+        without holding the lock the sample thread takes); the events, ``(time, (hip,
+        kind))`` with hip 0 the driving one, then go to :meth:`event`.
         """
         if self.state == 'off':
-            return None, None
+            return None, []
         c = self.config
         if not (math.isfinite(value) and math.isfinite(stamp)):
             self.counters['invalid_samples'] += 1
             if self._last_good_rx is not None and now - self._last_good_rx > c.timeout:
                 return self._fault(f'measurements not finite for more than {c.timeout:g} s',
-                                   omega_now), None
-            return None, None
+                                   omega_now), []
+            return None, []
         last = self._last_stamp
         self._last_stamp = stamp
         if last is not None and stamp < last - 1e-6:
@@ -367,7 +515,7 @@ class PhaseSync:
             steer = self._fault(f'measurement clock jumped back by {last - stamp:.3f} s',
                                 omega_now)
             self._last_good_rx = now
-            return steer, None
+            return steer, []
         if value == self._last_value:
             if stamp - self._same_since >= c.timeout:
                 if self.state != 'free' or not self.reason.startswith('sensor frozen'):
@@ -375,8 +523,8 @@ class PhaseSync:
                     steer = self._fault(f'sensor frozen at {value:.4f} rad for '
                                         f'{stamp - self._same_since:.2f} s', omega_now)
                     self._last_value, self._same_since = value, stamp - c.timeout
-                    return steer, None
-                return None, None
+                    return steer, []
+                return None, []
         else:
             self._last_value, self._same_since = value, stamp
         steer = None
@@ -387,24 +535,140 @@ class PhaseSync:
             steer = self._fault(f'measurement gap of {now - self._last_good_rx:.2f} s',
                                 omega_now)
         self._last_good_rx = now
-        return steer, self.detector.feed(stamp, value)
+        events = [(t, (0, k)) for t, k in self.detectors[0].feed(stamp, value)]
+        if c.both_hips and other is not None and math.isfinite(other):
+            events += [(t, (1, k)) for t, k in self.detectors[1].feed(stamp, other)]
+        return steer, events
 
-    def event(self, t_k: float, history: PhaseHistory) -> Optional[Steer]:
-        """Handle a gait event at ``t_k`` (s): adapt the frequency, measure the phase."""
+    # -- estimation ----------------------------------------------------------------------
+
+    def _anchor_phase(self, key: Tuple[int, str]) -> Optional[float]:
+        """Return the wearer's phase of an event kind: fixed for the anchor, else learned."""
+        if key == (0, 'top'):
+            return self.event_phase
+        got = self._offsets.get(key)
+        if got is not None:
+            return got[0]
+        if key == (1, 'top'):  # the other hip's maximum: half a stride on, to begin with
+            return (self.event_phase + 0.5) % 1.0
+        return None
+
+    def _learn(self, t: float, key: Tuple[int, str]) -> None:
+        """Place the events since the last anchor between it and this one (``t``)."""
+        if key != (0, 'top'):
+            self._pending.append((t, key))
+            return
+        t0, self._anchor_t = self._anchor_t, t
+        pending, self._pending = self._pending, []
+        if t0 is None or self.f_hat is None or not 0.6 < (t - t0) * self.f_hat < 1.5:
+            return
+        for te, k in pending:
+            if not t0 < te < t:
+                continue
+            x = (self.event_phase + (te - t0) / (t - t0)) % 1.0
+            got = self._offsets.get(k)
+            if got is None:
+                self._offsets[k] = (x, 1)
+            else:
+                d = wrap(x - got[0])
+                if got[1] >= 3 and abs(d) > self.config.event_gate:
+                    continue  # an odd stride: keep what was learned
+                self._offsets[k] = ((got[0] + OFFSET_GAIN * d) % 1.0, got[1] + 1)
+
+    def _period(self, t: float, key: Tuple[int, str]) -> Optional[float]:
+        """
+        Take the stride period since the same event of the last stride; update ``f_med``.
+
+        Before any period is known, twice the time since the other hip's maximum is a first
+        guess.
+        """
         c = self.config
-        f_meas = None
-        if self._prev_event is not None:
-            period = t_k - self._prev_event
-            if period < 1.0 / c.omega_max:
-                self.counters['rejected_events'] += 1  # a spike or a double peak
-                return None
-            if period <= 1.0 / c.omega_min:
-                f_meas = 1.0 / period
-                self.f_hat = f_meas if self.f_hat is None else (
-                    self.f_hat + c.frequency_gain * (f_meas - self.f_hat))
-                self.f_hat = min(max(self.f_hat, c.omega_min), c.omega_max)
-        self._prev_event = t_k
+        prev = self._last_of.get(key)
+        self._last_of[key] = t
+        period = None
+        if prev is not None:
+            period = t - prev
+        elif not self._periods and key[1] == 'top':
+            other = self._last_of.get((1 - key[0], key[1]))
+            if other is not None and 0.5 / c.omega_max < t - other < 0.5 / c.omega_min:
+                period = 2.0 * (t - other)  # a first guess: asymmetric legs bias it
+        if period is None or not 1.0 / c.omega_max <= period <= 1.0 / c.omega_min:
+            return None
+        f_meas = 1.0 / period
+        if self.f_med is not None and abs(f_meas / self.f_med - 1.0) > PERIOD_OUTLIER:
+            self._odd.append(f_meas)
+            if len(self._odd) < 3 or max(self._odd) > 1.2 * min(self._odd):
+                return None  # an outlier, unless three in a row agree (a new speed)
+            self._periods.clear()
+            self.f_hat = None
+        self._odd.clear()
+        self._periods.append((t, period))
+        span = PERIOD_STRIDES / (self.f_med or f_meas)
+        recent = sorted(p for tp, p in self._periods if tp >= t - span)
+        n = len(recent)
+        self.f_med = 2.0 / (recent[(n - 1) // 2] + recent[n // 2])
+        if self.f_hat is None or not self._acquired:
+            self.f_hat = self.f_med  # until the first lock: the median itself
+        self._clamp()
+        return f_meas
+
+    def _clamp(self) -> None:
+        """Keep the tracker's frequency near the median period (the robust cadence)."""
+        c = self.config
+        f = self.f_hat
+        if self.f_med is not None:
+            f = min(max(f, (1.0 - MEDIAN_BAND) * self.f_med), (1.0 + MEDIAN_BAND) * self.f_med)
+        self.f_hat = min(max(f, c.omega_min), c.omega_max)
+        for d in self.detectors:
+            d.set_cadence(self.f_hat)
+
+    def event(self, ev: Tuple[float, Tuple[int, str]], history: PhaseHistory
+              ) -> Optional[Steer]:
+        """Handle a gait event ``(time s, (hip, kind))``: cadence, wearer phase, steering."""
+        c = self.config
+        t_k, key = ev
+        prev = self._last_of.get(key)
+        if prev is not None and t_k - prev < 1.0 / c.omega_max:
+            self.counters['rejected_events'] += 1  # a spike or a double event
+            return None
+        f_meas = self._period(t_k, key)
+        self._learn(t_k, key)
         self.counters['events'] += 1
+        phi_m = self._anchor_phase(key)
+        if phi_m is None:
+            return None
+        if self.f_hat is None:  # no period yet: start from the generator's omega
+            latest = history.latest()
+            if latest is None:
+                return None
+            self.f_hat = self._base(latest[2])
+        # The tracker: predict to the event, reject an outlier, move part of the way.
+        pred = self.wearer_phase(t_k)
+        if pred is None or self._rejects >= REJECTS_TO_RESTART:
+            self._phi, self._rejects = phi_m, 0
+        else:
+            r = wrap(phi_m - pred)
+            if abs(r) > c.event_gate and self._acquired:
+                self._rejects += 1
+                self.counters['rejected_events'] += 1
+                return None
+            self._rejects = 0
+            gain = TRACKER_GAIN if self._acquired else 1.0
+            self._phi = pred + gain * r
+            # The frequency: a second-order tracker, so that it follows a change of speed.
+            # (an alpha-beta filter: frequency_gain is beta, per event, for events a
+            # 1/n stride apart).
+            n = 8.0 if c.both_hips else 4.0
+            # A persistent innovation (a ramp of speed, not stride-to-stride noise) raises
+            # beta: its mean over two strides against its standard error.
+            w = 1.0 / (2.0 * n)
+            self._r_mean += w * (r - self._r_mean)
+            self._r_var += 0.5 * w * (r * r - self._r_var)
+            z2 = self._r_mean ** 2 / (self._r_var * w / (2.0 - w) + 1e-12)
+            boost = 1.0 + min(max(z2 - BOOST_FROM, 0.0), BOOST_MAX) * BOOST_GAIN
+            self.f_hat *= 1.0 + c.frequency_gain * boost * n * r
+            self._clamp()
+        self._phi_t = t_k
         phase_k = history.at(t_k)
         latest = history.latest()
         if phase_k is None or latest is None:
@@ -413,12 +677,34 @@ class PhaseSync:
                 'measurement stamps do not match the generator clock (event at '
                 f'{t_k:.3f} s, generator at {latest[0] if latest else float("nan"):.3f} s)')
             return None
-        e_k = wrap(phase_k - self.event_phase - c.phase_offset)
+        e_k = wrap(phase_k - self._phi - c.phase_offset)
         self.phase_error = e_k
-        self.last_event = SyncEvent(t_k, e_k, f_meas, self.f_hat)
+        if key == (0, 'top') or self.last_event is None:
+            self.last_event = SyncEvent(t_k, e_k, f_meas, self.f_hat)
         stamp_now, phase_now, omega_now = latest
         base = self._base(omega_now)
-        e_now = wrap(phase_now - self.event_phase - c.phase_offset - base * (stamp_now - t_k))
-        locked = abs(e_k) <= self.lock_tolerance and self.f_hat is not None
-        self.state, self.reason = ('locked' if locked else 'tracking'), ''
-        return Steer(base, -c.phase_gain * e_now)
+        e_now = wrap(phase_now - self.wearer_phase(stamp_now) - c.phase_offset)
+        if abs(e_k) <= self.lock_tolerance:
+            self._locked = True
+            # Acquired (gentle correction from now on) once well inside the tolerance.
+            self._acquired = self._acquired or abs(e_k) <= 0.5 * self.lock_tolerance
+        elif abs(e_k) > 2.0 * self.lock_tolerance:
+            self._locked = False
+        self.state, self.reason = ('locked' if self._locked else 'tracking'), ''
+        return self._correction(base, e_now)
+
+    def _correction(self, base: float, e: float) -> Steer:
+        """Return the debt and its bound for a generator phase error ``e`` (strides, > 0: lead)."""
+        c = self.config
+        up = c.max_phase_correction
+        if self._acquired:
+            return Steer(base, -c.phase_gain * e, up)
+        # Acquiring: a lead is waited out; a lag is caught up at +up or, when waiting for
+        # the next stride is quicker (lag > up / (up + down)), waited out too.
+        down = max(c.acquire_slowdown, up)
+        if e > 0.0:
+            return Steer(base, -e, down)
+        lag = -e
+        if lag * down <= (1.0 - lag) * up:
+            return Steer(base, lag, up)
+        return Steer(base, -(1.0 - lag), down)

@@ -81,9 +81,10 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     ref.set_enabled(True)
     history = PhaseHistory(rate_hz)
     ps = PhaseSync(config)
+    ps.event_phase = 0.0 if joint == 0 else 0.5
     n = int(round(duration * rate_hz))
     every = max(int(round(rate_hz / meas_rate_hz)), 1)
-    out = {k: np.zeros(n) for k in ('t', 'phase', 'omega', 'state', 'f_hat')}
+    out = {k: np.zeros(n) for k in ('t', 'phase', 'omega', 'state', 'f_hat', 'limit_events')}
     out['ref'], out['meas'] = np.zeros((n, 4)), np.zeros((n, 4))
     events: List[Tuple[float, float, float]] = []
     started = False
@@ -112,13 +113,15 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
             if not any(f.kind == 'frozen' and f.start <= t < f.start + f.duration
                        for f in faults):
                 frozen_value = None
+            other = float(true[1 - joint]) if value == value else math.nan
             steer = None
             if not skip:
-                steer = ps.sample(stamp, value, t + clock_shift, _Shifted(history, clock_shift))
+                steer = ps.sample(stamp, value, t + clock_shift, _Shifted(history, clock_shift),
+                                  other)
             steer = ps.check(t + clock_shift, ref.omega) or steer
             if steer is not None:
                 ref.steer_omega(steer.base, steer.debt, config.omega_min, config.omega_max,
-                                config.max_omega_rate, config.max_phase_correction)
+                                config.max_omega_rate, steer.max_offset)
                 if ps.last_event is not None and ps.last_event.time not in (
                         e[0] for e in events[-1:]):
                     ev = ps.last_event
@@ -133,6 +136,7 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
         out['omega'][i] = ref.omega
         out['state'][i] = STATES.index(ps.state)
         out['f_hat'][i] = ps.f_hat or math.nan
+        out['limit_events'][i] = ref.limit_events
     out['events'] = np.array(events).reshape(-1, 3)
     return out
 
@@ -270,3 +274,241 @@ def evaluate(t, ref, meas_t, meas, t_from: float, steady_after: float,
             res['heel_phase_rms_pct'] = 100.0 * float(np.sqrt(np.mean(dev ** 2)))
             res['heel_phase_mean_pct'] = 100.0 * mean
     return res
+
+
+# -- degraded recordings -----------------------------------------------------------------
+# Versions of a recording that are harder to follow, as other wearers are: the benchmark and
+# the tests make them from the shipped one (and from others) instead of tuning on it alone.
+
+def heel_strikes(t, contacts, leg: int = 0) -> np.ndarray:
+    """Return the heel strikes (s) of ``leg`` (0 right): onsets of its contact flag."""
+    c = np.asarray(contacts, bool)[:, leg]
+    i = np.flatnonzero(c[1:] & ~c[:-1]) + 1
+    t = np.asarray(t, float)
+    return 0.5 * (t[i - 1] + t[i])  # between the last sample off and the first on
+
+
+def warp_strides(t, contacts, amount: float, seed: int = 0) -> np.ndarray:
+    """
+    Return new sample times: each stride (right heel strike to the next) time-warped.
+
+    Every stride's duration is multiplied by its own factor, drawn uniformly from
+    ``[1 - amount, 1 + amount]`` (seeded); within a stride time is scaled linearly, so the
+    signal stays continuous and every event of the stride (heel strikes included) moves with
+    it.  Samples before the first and after the last heel strike keep the neighbouring
+    stride's factor.
+    """
+    t = np.asarray(t, float)
+    hs = heel_strikes(t, contacts)
+    if len(hs) < 2 or amount == 0.0:
+        return t.copy()
+    rng = np.random.default_rng(seed)
+    knots = np.concatenate([[t[0]], hs, [t[-1]]])
+    factors = rng.uniform(1.0 - amount, 1.0 + amount, len(knots) - 1)
+    new_knots = np.concatenate([[t[0]], t[0] + np.cumsum(np.diff(knots) * factors)])
+    return np.interp(t, knots, new_knots)
+
+
+def flatten_maxima(angles_deg, joints=(0, 1), top: float = 0.2, keep: float = 0.1,
+                   double: bool = False) -> np.ndarray:
+    """
+    Return the angles with each hip's maxima flattened (or made double).
+
+    Above ``top`` of the hip's range from its maximum, the angle rises at ``keep`` of its
+    slope (a flat top, as IMU angles near full flexion can be); with ``double``, it rises
+    and falls back there instead (two maxima per stride, a dip between them).
+    """
+    a = np.array(angles_deg, float)
+    for j in joints:
+        v = a[:, j]
+        hi, lo = np.percentile(v, 99.5), np.percentile(v, 0.5)
+        level = hi - top * (hi - lo)
+        x = np.clip((v - level) / (hi - level), 0.0, None)
+        if double:
+            bump = x * (1.0 - 0.8 * x)  # rises to 0.31 at x = 0.625, falls to 0.2 at the top
+            a[:, j] = np.where(x > 0, level + (hi - level) * bump, v)
+        else:
+            a[:, j] = np.where(x > 0, level + keep * (v - level), v)
+    return a
+
+
+def add_noise(angles_deg, std_deg: float, seed: int = 0) -> np.ndarray:
+    """Return the angles with white noise of ``std_deg`` on every sample (seeded)."""
+    rng = np.random.default_rng(seed + 1000)
+    return np.asarray(angles_deg, float) + rng.normal(0.0, std_deg, np.shape(angles_deg))
+
+
+def offset_left(angles_deg, deg: float) -> np.ndarray:
+    """Return the angles with the left hip and knee offset by ``deg`` (a sensor offset)."""
+    a = np.array(angles_deg, float)
+    a[:, 1] += deg
+    a[:, 3] += deg
+    return a
+
+
+def ramp_speeds(v0: float, v1: float, t_start: float, duration: float,
+                steps: int = 200) -> List[Tuple[float, float]]:
+    """Return a speed schedule for :class:`Replay`: ``v0``, then a ramp to ``v1``."""
+    out = [(0.0, v0)]
+    for k in range(1, steps + 1):
+        out.append((t_start + duration * (k - 0.5) / steps, v0 + (v1 - v0) * k / steps))
+    return out
+
+
+def run_times(replay: Replay, tau_rec, duration: float, rate_hz: int = 1000) -> np.ndarray:
+    """Return the run times (s) at which ``replay`` shows the recording times ``tau_rec``."""
+    t = np.arange(0.0, duration, 1.0 / rate_hz)
+    tau = np.array([replay.tau(x) for x in t])
+    end = replay.t_rec[-1]
+    out = []
+    for k in range(int(tau[-1] // end) + 1):  # the replay loops
+        out.append(np.interp(np.asarray(tau_rec) + k * end, tau, t, left=np.nan,
+                             right=np.nan))
+    got = np.concatenate(out)
+    return np.sort(got[np.isfinite(got)])
+
+
+def stride_frequency(t, contacts) -> float:
+    """Return a recording's stride frequency (Hz) from its right heel strikes."""
+    hs = heel_strikes(t, contacts)
+    return (len(hs) - 1) / (hs[-1] - hs[0])
+
+
+def sync_figures(t, ref, heel, cadence, omega_t, omega, t_on: float, steady_from: float,
+                 limit_t=None, limit=None) -> Dict[str, float]:
+    """
+    Return the figures of the issue for one run, against the wearer's heel strikes.
+
+    ``t``, ``ref`` (rad): the published reference; ``heel``: right heel strikes in run time
+    (s, taken from the recording, never seen by the sync); ``cadence(t)``: the wearer's
+    stride frequency (Hz) at run times ``t`` (the recording's times the replay speed);
+    ``omega_t``, ``omega``: the omega in force; ``limit_t``, ``limit``: the reference's
+    cumulative limit events.  The phase error at a heel strike is the generator's phase
+    there (read off its own right-hip maxima) minus its circular mean over the steady state
+    (the wearer's own place of heel strike in the stride); strides to lock: the heel strike
+    (1 = the first after ``t_on``) from which every such error is within 5 %.
+    """
+    t, ref = np.asarray(t, float), np.asarray(ref, float)
+    heel = np.asarray(heel, float)
+    ref_peaks = hip_peaks(t, ref[:, 0])
+    after = heel[heel > t_on]
+    e = phase_errors(after, ref_peaks)
+    ok = np.isfinite(e)
+    after, e = after[ok], e[ok]
+    steady = after > steady_from
+    res: Dict[str, float] = {}
+    if steady.sum() >= 2:
+        ang = 2 * np.pi * e[steady]
+        mean = math.atan2(np.mean(np.sin(ang)), np.mean(np.cos(ang))) / (2 * np.pi)
+        dev = np.array([wrap(x - mean) for x in e])
+        res['strides_to_lock'] = strides_to_lock(dev)
+        res['heel_phase_rms_pct'] = 100.0 * float(np.sqrt(np.mean(dev[steady] ** 2)))
+        res['heel_phase_max_pct'] = 100.0 * float(np.abs(dev[steady]).max())
+        res['heel_phase_mean_pct'] = 100.0 * mean
+    else:
+        res.update(strides_to_lock=None, heel_phase_rms_pct=math.nan,
+                   heel_phase_max_pct=math.nan, heel_phase_mean_pct=math.nan)
+    omega_t, omega = np.asarray(omega_t, float), np.asarray(omega, float)
+    ratio = omega / cadence(omega_t)
+    on, st = omega_t > t_on, omega_t > steady_from
+    res['omega_sd_pct'] = 100.0 * float(np.std(ratio[st])) if st.any() else math.nan
+    res['omega_max_ratio'] = float(ratio[on].max()) if on.any() else math.nan
+    res['omega_min_ratio'] = float(ratio[on].min()) if on.any() else math.nan
+    res['omega_steady_max_ratio'] = float(ratio[st].max()) if st.any() else math.nan
+    if limit_t is not None and len(limit_t):
+        lt, lv = np.asarray(limit_t, float), np.asarray(limit, float)
+        i0 = np.searchsorted(lt, steady_from)
+        res['limit_events_steady'] = int(lv[-1] - lv[min(i0, len(lv) - 1)]) if i0 < len(
+            lv) else 0
+    return res
+
+
+# The degraded conditions of the benchmark (issue 12): name -> what is done to the recording.
+CONDITIONS = {
+    'speed 0.8': {'speed': 0.8}, 'speed 1.0': {'speed': 1.0}, 'speed 1.2': {'speed': 1.2},
+    'jitter 5%': {'jitter': 0.05}, 'flat maxima': {'flatten': True},
+    'noise 1 deg': {'noise': 1.0}, 'left +10 deg': {'left_offset': 10.0},
+    'ramp 0.8->1.2': {'ramp': (0.8, 1.2, 10.0, 10.0)},
+    'all at 1.2': {'speed': 1.2, 'jitter': 0.05, 'flatten': True, 'noise': 1.0,
+                   'left_offset': 10.0},
+}
+
+
+def degrade(t, angles_deg, contacts, jitter: float = 0.0, flatten: bool = False,
+            double: bool = False, noise: float = 0.0, left_offset: float = 0.0,
+            seed: int = 0, **_) -> Tuple[np.ndarray, np.ndarray]:
+    """Return ``(t, angles)`` of a recording made harder (see the functions above)."""
+    t = warp_strides(t, contacts, jitter, seed) if jitter else np.asarray(t, float)
+    a = np.asarray(angles_deg, float)
+    if flatten or double:
+        a = flatten_maxima(a, double=double)
+    if noise:
+        a = add_noise(a, noise, seed)
+    if left_offset:
+        a = offset_left(a, left_offset)
+    return t, a
+
+
+def speeds_of(cond: dict) -> List[Tuple[float, float]]:
+    """Return the replay speed schedule of a condition."""
+    if 'ramp' in cond:
+        return ramp_speeds(*cond['ramp'])
+    return [(0.0, cond.get('speed', 1.0))]
+
+
+def rp_speed(speeds: Sequence[Tuple[float, float]], t: float) -> float:
+    """Return the replay speed in force at run time ``t`` of a speed schedule."""
+    v = 1.0
+    for t_from, s in sorted(speeds):
+        if t_from > t:
+            break
+        v = s
+    return v
+
+
+def cycle_stream(cycle_frac, hip_deg, knee_deg, stride_s: float, strides: int,
+                 jitter: float = 0.0, seed: int = 0, rate_hz: float = 200.0,
+                 stance: float = 0.6, harmonics: int = 6):
+    """
+    Return ``(t, angles, contacts)``: one leg's gait cycle played as a walk of ``strides``.
+
+    For sources that give one mean cycle (fda-children, Schwartz 2008, Winter), which start
+    at heel strike: the cycle (``cycle_frac`` in [0, 1), hip and knee in deg) is smoothed by
+    a Fourier series of ``harmonics`` and played stride after stride, each stride lasting
+    ``stride_s`` times its own factor uniform in ``[1 - jitter, 1 + jitter]`` (seeded); the
+    left leg is the same cycle half a stride later; the right heel is on the ground for the
+    first ``stance`` of each stride (heel strike at each stride's start).
+    """
+    x = np.asarray(cycle_frac, float)
+    rng = np.random.default_rng(seed)
+    k = np.arange(harmonics + 1)
+    basis = np.column_stack([np.cos(2 * np.pi * np.outer(x, k)),
+                             np.sin(2 * np.pi * np.outer(x, k[1:]))])
+    coef = [np.linalg.lstsq(basis, np.asarray(y, float), rcond=None)[0]
+            for y in (hip_deg, knee_deg)]
+
+    def shape(p):
+        b = np.column_stack([np.cos(2 * np.pi * np.outer(p, k)),
+                             np.sin(2 * np.pi * np.outer(p, k[1:]))])
+        return [b @ c for c in coef]
+
+    durations = stride_s * rng.uniform(1.0 - jitter, 1.0 + jitter, strides)
+    knots = np.concatenate([[0.0], np.cumsum(durations)])
+    t = np.arange(0.0, knots[-1], 1.0 / rate_hz)
+    phase = np.interp(t, knots, np.arange(strides + 1))  # strides, from heel strike
+    hip_r, knee_r = shape(phase % 1.0)
+    hip_l, knee_l = shape((phase - 0.5) % 1.0)
+    angles = np.column_stack([hip_r, hip_l, knee_r, knee_l])
+    contacts = np.column_stack([(phase % 1.0) < stance, ((phase - 0.5) % 1.0) < stance])
+    return t, angles, contacts
+
+
+def read_fda_children(path: str) -> Dict[str, Tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Return ``{boy: (cycle fraction, hip deg, knee deg)}`` of the fda-children CSV."""
+    import csv
+    out: Dict[str, List[Tuple[float, float, float]]] = {}
+    with open(path) as f:
+        for row in csv.DictReader(f):
+            out.setdefault(row['subject'], []).append(
+                (float(row['cycle_fraction']), float(row['hip_deg']), float(row['knee_deg'])))
+    return {k: tuple(np.array(c) for c in zip(*v)) for k, v in out.items()}

@@ -19,7 +19,8 @@ NODE_ONLY_PARAMETERS = frozenset({
     # The sync with the wearer (cocpg_ros/sync_wiring.py).
     'sync.enabled', 'sync.joint', 'sync.timeout', 'sync.frequency_gain', 'sync.phase_gain',
     'sync.omega_min', 'sync.omega_max', 'sync.max_omega_rate', 'sync.max_phase_correction',
-    'sync.phase_offset', 'sync.hysteresis',
+    'sync.phase_offset', 'sync.hysteresis', 'sync.both_hips', 'sync.acquire_slowdown',
+    'sync.event_gate',
 })
 
 

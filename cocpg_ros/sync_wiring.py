@@ -2,10 +2,11 @@
 The node side of the sync with the wearer (cocpg_core/sync.py): parameters, topics, locking.
 
 With ``sync.enabled`` the node subscribes to the measured joint states (``/daq/joint_states``,
-remappable) and feeds the driving hip (``sync.joint``) to a
-:class:`~cocpg_core.sync.PhaseSync` in the subscription callback (the executor thread); a
-gait event's steering goes to the reference under the node's lock, which the sample thread
-also takes, so the sample thread only records its phase (a few list stores per sample).
+remappable) and feeds the driving hip (``sync.joint``) and, with ``sync.both_hips``, the other
+hip to a :class:`~cocpg_core.sync.PhaseSync` in the subscription callback (the executor
+thread); a gait event's steering goes to the reference under the node's lock, which the
+sample thread also takes, so the sample thread only records its phase (a few list stores per
+sample).
 A 10 Hz timer detects dropouts and publishes ``~/sync`` (std_msgs/Float64MultiArray, laid
 out as ``SYNC_FIELDS``); the diagnostics carry the same figures.  Disabling hands omega back
 to the ``omega`` parameter through the reference's ramp.
@@ -31,7 +32,7 @@ class SyncWiring:
     """The sync of one :class:`~cocpg_ros.cocpg_node.CocpgNode`."""
 
     DOUBLE_NAMES = frozenset(PREFIX + s.name for s in SYNC_SPECS)
-    NAMES = DOUBLE_NAMES | {PREFIX + 'enabled', PREFIX + 'joint'}
+    NAMES = DOUBLE_NAMES | {PREFIX + 'enabled', PREFIX + 'joint', PREFIX + 'both_hips'}
 
     @staticmethod
     def declare(node) -> None:
@@ -40,8 +41,13 @@ class SyncWiring:
         d(PREFIX + 'enabled', False, descriptor(
             'lock omega and the phase to the measured gait on /daq/joint_states (live)'))
         d(PREFIX + 'joint', 'right_hip', descriptor(
-            'the measured joint that drives the sync: the right or the left hip, by its name '
-            'in joint_names (its maximum flexion is the gait event)'))
+            'the measured hip that anchors the sync: the right or the left hip, by its name in '
+            "joint_names (its maximum flexion is the generator's phase 0, or 0.5 for the left)"))
+        # -- sync parameters of issue 12 (name, type, default, range, unit, description): the
+        # doubles are SYNC_SPECS in cocpg_core/sync.py (acquire_slowdown and event_gate are
+        # new there), declared in the loop below; the one bool is this.
+        d(PREFIX + 'both_hips', True, descriptor(
+            'take gait events from both hips (8 per stride), not from sync.joint alone (4)'))
         for s in SYNC_SPECS:
             d(PREFIX + s.name, s.default, descriptor(f'{s.description} ({s.unit})', lo=s.low,
                                                      hi=s.high))
@@ -49,7 +55,8 @@ class SyncWiring:
     @staticmethod
     def config_from(value: Callable, joint_names: List[str]) -> dict:
         """Validate the sync parameters (``value(name)`` gives each); raise ValueError."""
-        cfg = SyncConfig(**{s.name: float(value(PREFIX + s.name)) for s in SYNC_SPECS})
+        cfg = SyncConfig(both_hips=bool(value(PREFIX + 'both_hips')),
+                         **{s.name: float(value(PREFIX + s.name)) for s in SYNC_SPECS})
         joint = value(PREFIX + 'joint')
         if joint not in joint_names[:2]:
             raise ValueError(f'sync.joint must be a hip: {joint_names[0]!r} or '
@@ -66,7 +73,7 @@ class SyncWiring:
         self.joint = cfg['joint']
         self.ps.event_phase = self._event_phase()
         self._sub = None
-        self._index = None  # (names, index) of the driving joint in the measured messages
+        self._index = None  # (names, index of the driving hip, of the other hip or None)
         self._qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = node.create_publisher(Float64MultiArray, '~/sync', self._qos)
         self._msg = Float64MultiArray()
@@ -112,40 +119,48 @@ class SyncWiring:
     def _now(self) -> float:
         return self.node.get_clock().now().nanoseconds * 1e-9
 
-    def _value(self, msg) -> float:
+    def _values(self, msg):
+        """Return (driving hip, other hip or None) of a measurement, NaN if missing."""
         names = msg.name
         idx = self._index
         if idx is None or idx[0] != names:
-            try:
-                idx = self._index = (list(names), list(names).index(self.joint))
-            except ValueError:
-                return math.nan  # the joint is missing: an invalid sample
+            hips = self.node.joint_names_param()[:2]
+            other = hips[1] if self.joint == hips[0] else hips[0]
+            listed = list(names)
+            if self.joint not in listed:
+                return math.nan, None  # the joint is missing: an invalid sample
+            idx = self._index = (listed, listed.index(self.joint),
+                                 listed.index(other) if other in listed else None)
+        pos = msg.position
         try:
-            return float(msg.position[idx[1]])
+            value = float(pos[idx[1]])
         except IndexError:
-            return math.nan
+            return math.nan, None
+        if idx[2] is None or idx[2] >= len(pos):
+            return value, None
+        return value, float(pos[idx[2]])
 
     def _on_measurement(self, msg) -> None:
         if not self.enabled:
             return
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        value = self._value(msg)
+        value, other = self._values(msg)
         ps = self.ps
-        steer, t_k = ps.measure(stamp, value, self._now(), self._ref.omega)
-        if steer is None and t_k is None:
+        steer, events = ps.measure(stamp, value, self._now(), self._ref.omega, other)
+        if steer is None and not events:
             return
         with self._lock:
-            if t_k is not None:
-                steer = self.ps.event(t_k, self.history) or steer
+            for ev in events:
+                steer = self.ps.event(ev, self.history) or steer
             if steer is not None:
                 self._steer(steer)
-        if t_k is not None:
+        if events:
             self._publish()
 
     def _steer(self, steer) -> None:
         c = self.ps.config
         self._ref.steer_omega(steer.base, steer.debt, c.omega_min, c.omega_max,
-                              c.max_omega_rate, c.max_phase_correction)
+                              c.max_omega_rate, steer.max_offset)
 
     def _check(self) -> None:
         if not self.enabled:
@@ -180,7 +195,7 @@ class SyncWiring:
         """Return the sync's diagnostics key/values."""
         ps = self.ps
         out = {'sync_enabled': str(self.enabled), 'sync_state': ps.state,
-               'sync_joint': self.joint,
+               'sync_joint': self.joint, 'sync_both_hips': str(ps.config.both_hips),
                'sync_frequency_estimate_hz': f'{ps.f_hat:.4f}' if ps.f_hat else '-',
                'sync_phase_error': f'{ps.phase_error:+.4f}' if ps.phase_error is not None
                else '-', 'sync_reason': ps.reason or '-'}
