@@ -95,9 +95,12 @@ def _sync_rows():
                     'lock omega and the phase to the measured gait on /daq/joint_states',
                     group='sync')
     yield NodeParam('sync.joint', 'string', 'right_hip',
-                    'the measured joint that drives the sync: the right or the left hip, by '
-                    'its name in joint_names (its maximum flexion is the gait event)',
-                    group='sync')
+                    'the measured hip that anchors the sync: the right or the left hip, by its '
+                    "name in joint_names (its maximum flexion is the generator's phase 0, or "
+                    '0.5 for the left)', group='sync')
+    yield NodeParam('sync.both_hips', 'bool', True,
+                    'take gait events from both hips (8 per stride), not from sync.joint alone '
+                    '(4)', group='sync')
     for s in SYNC_SPECS:
         yield NodeParam('sync.' + s.name, 'double', s.default, s.description, s.unit, s.low,
                         s.high, group='sync')
