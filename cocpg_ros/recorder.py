@@ -2,11 +2,17 @@
 ``cocpg record -o OUT [TOPICS...]``: record topics into a rosbag2 (version 9, MCAP) bag.
 
 Each message is stored as it arrived on the wire (its own header stamp untouched), with the
-receive time as the bag's log time.  Topics may appear late: they are looked up every half
-second and subscribed when they show up.  Subscriptions only queue the serialized bytes; one
-writer thread writes them, so a slow disk does not slow the callbacks.  On Ctrl-C or SIGTERM
-the queue is drained and the bag is closed, so everything received is readable; an existing
-OUT is refused, never overwritten.
+receive time as the bag's log time.  Topics may appear late: the graph is looked up every
+``DISCOVERY_PERIOD_S`` (0.1 s) until every requested topic is subscribed, and each
+subscription is announced on stdout (``recording TOPIC (TYPE), S s after start``; the
+node's log on stderr says it too).  Subscriptions only append
+the serialized bytes to a deque; one writer thread takes everything queued every
+``WRITE_PERIOD_S`` (20 ms) and writes it, so a slow disk does not slow the callbacks and the
+writer's backlog stays a few tens of milliseconds (``max_backlog_s``, measured as the age of
+the oldest message of each batch).  The executor is rclpy's ``EventsExecutor`` (C++; about a
+third of the CPU of the ``SingleThreadedExecutor`` at 3 kHz, docs/BENCHMARKS.md).  On Ctrl-C
+or SIGTERM the queue is drained and the bag is closed, so everything received is readable; an
+existing OUT is refused, never overwritten.
 
 Killed without warning (SIGKILL, a power cut of the process), the bag has no summary and no
 metadata.yaml.  So the writer closes its MCAP chunk and hands it to the operating system at
@@ -18,24 +24,41 @@ lost (docs/SAFETY.md).  Surviving a crash of the machine would need an fsync as 
 recorder does not do that.
 """
 
+from collections import deque
 import importlib
 import os
-import queue
 import sys
 import threading
 import time
 from typing import Dict, Sequence
 
 DEFAULT_TOPICS = ('/cocpg/reference', '/cocpg/phase', '/daq/joint_states')
-DISCOVERY_PERIOD_S = 0.5
+DISCOVERY_PERIOD_S = 0.1  # a topic is subscribed within this long of being seen
+WRITE_PERIOD_S = 0.02  # the writer takes what is queued this often
 FLUSH_INTERVAL_S = 1.0  # longest time a received message stays in memory only
 FLUSH_RANGE_S = (0.05, 60.0)
+_ADD = object()  # queue item: add a connection (the writer is not thread-safe)
 
 
 def get_message(msgtype: str):
     """Return the Python class of a ROS 2 message type name like 'std_msgs/msg/Float64'."""
     package, kind, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def make_executor():
+    """
+    Return the executor the recorder spins: rclpy's ``EventsExecutor`` where rclpy has it.
+
+    It runs the subscriptions from C++ and takes the GIL only for the callback itself;
+    rclpy before Jazzy has no ``rclpy.experimental`` and gets the ``SingleThreadedExecutor``.
+    """
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor()
+    return EventsExecutor()
 
 
 class RecorderError(Exception):
@@ -46,13 +69,18 @@ class Recorder:
     """
     Record ``topics`` of ``node`` into the bag folder ``out`` (see the module docstring).
 
-    Attributes: ``received`` (messages queued per topic) and ``written`` (messages written).
+    Attributes: ``received`` (messages received per topic), ``written`` (messages written),
+    ``max_backlog_s`` (the largest age of a message when the writer took it),
+    ``subscribed_at`` (``time.monotonic()`` at which each topic was subscribed) and
+    ``started_at`` (the same clock, at construction).  ``announce`` is called with one line
+    per topic subscribed (default: print it on stdout).
     """
 
     def __init__(self, node, out: str, topics: Sequence[str],
-                 flush_interval: float = FLUSH_INTERVAL_S):
+                 flush_interval: float = FLUSH_INTERVAL_S, announce=None):
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import get_typestore, Stores
+        self.started_at = time.monotonic()
         if os.path.exists(out):
             raise RecorderError(f'{out} exists already; choose a new output folder')
         lo, hi = FLUSH_RANGE_S
@@ -62,23 +90,34 @@ class Recorder:
         self.flush_interval = float(flush_interval)
         self.flushes = 0
         self.node = node
-        self.topics = list(topics)
+        self.topics = list(dict.fromkeys(topics))
+        self.announce = announce or (lambda line: print(line, flush=True))
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.out = out
         self.received: Dict[str, int] = dict.fromkeys(self.topics, 0)
         self.written = 0
+        self.max_backlog_s = 0.0
+        self.subscribed_at: Dict[str, float] = {}
         self._conns = {}
         self._subs = {}
-        self._queue: 'queue.Queue' = queue.Queue()
+        # Callbacks append, the writer pops from the other end: both atomic, no lock.
+        self._queue: deque = deque()
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._write_loop, name='bag_writer',
                                         daemon=True)
         self._thread.start()
-        node.create_timer(DISCOVERY_PERIOD_S, self.discover)
+        self.discover()
+        waiting = [t for t in self.topics if t not in self._subs]
+        if waiting:
+            self.announce(f'waiting for {", ".join(waiting)} (no publisher yet)')
+        self._timer = node.create_timer(DISCOVERY_PERIOD_S, self.discover)
 
     def discover(self) -> None:
-        """Subscribe to every requested topic that now exists."""
+        """Subscribe to every requested topic that now exists (announced on stdout)."""
+        if len(self._subs) == len(self.topics):
+            return  # all subscribed: DDS re-matches a publisher that comes back
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         known = dict(self.node.get_topic_names_and_types())
         for topic in self.topics:
@@ -95,37 +134,55 @@ class Recorder:
                 continue
             # The writer is not thread-safe: its connections are added on its own thread,
             # queued before the topic's first message.
-            self._queue.put(('add', topic, msgtype))
+            self._queue.append((_ADD, topic, msgtype))
             # Reliable, deep queue: the recorder must keep up with 3 kHz without loss.
             qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
             self._subs[topic] = self.node.create_subscription(
-                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True)
-            self.node.get_logger().info(f'recording {topic} ({msgtype})')
+                cls, topic, self._callback(topic), qos, raw=True)
+            self.subscribed_at[topic] = time.monotonic()
+            self.node.get_logger().info(f'recording {topic} ({msgtype})')  # as before, stderr
+            self.announce(f'recording {topic} ({msgtype}), '
+                          f'{self.subscribed_at[topic] - self.started_at:.2f} s after start')
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        self._queue.put((topic, time.time_ns(), data))
-        self.received[topic] += 1
+    def _callback(self, topic: str):
+        append, now, received = self._queue.append, time.time_ns, self.received
+
+        def on_message(data: bytes) -> None:
+            append((topic, now(), data))
+            received[topic] += 1
+        return on_message
 
     def _write_loop(self) -> None:
         next_flush = time.monotonic() + self.flush_interval
+        pending = self._queue
         while True:
-            try:
-                item = self._queue.get(timeout=max(next_flush - time.monotonic(), 0.0))
-            except queue.Empty:
-                item = ()
-            if item is None:
+            stopping = self._stop.wait(WRITE_PERIOD_S)
+            n = len(pending)
+            if n:
+                oldest = pending[0]
+                if oldest[0] is not _ADD:
+                    self.max_backlog_s = max(self.max_backlog_s,
+                                             (time.time_ns() - oldest[1]) * 1e-9)
+                self._write(pending, n)
+            if stopping and not pending:
                 return
-            if item:
-                topic, stamp, data = item
-                if topic == 'add':
-                    self._conns[stamp] = self.writer.add_connection(stamp, data,
-                                                                    typestore=self.typestore)
-                else:
-                    self.writer.write(self._conns[topic], stamp, data)
-                    self.written += 1
             if time.monotonic() >= next_flush:
                 self._flush()
                 next_flush = time.monotonic() + self.flush_interval
+
+    def _write(self, pending: deque, n: int) -> None:
+        """Write the ``n`` oldest items of ``pending``."""
+        conns, write, pop = self._conns, self.writer.write, pending.popleft
+        written = 0
+        for _ in range(n):
+            topic, stamp, data = pop()
+            if topic is _ADD:
+                conns[stamp] = self.writer.add_connection(stamp, data,
+                                                          typestore=self.typestore)
+            else:
+                write(conns[topic], stamp, data)
+                written += 1
+        self.written += written
 
     def _flush(self) -> None:
         """Close the open MCAP chunk (if it holds messages) and hand the file to the OS."""
@@ -138,10 +195,11 @@ class Recorder:
 
     def close(self) -> None:
         """Write what is queued and close the bag (its summary makes it readable)."""
+        self._timer.cancel()
         for sub in self._subs.values():
             if sub is not None:
                 self.node.destroy_subscription(sub)
-        self._queue.put(None)
+        self._stop.set()
         self._thread.join()
         self.writer.close()
 
@@ -150,14 +208,16 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
            flush_interval: float = FLUSH_INTERVAL_S) -> int:
     """Run the recorder until Ctrl-C, SIGTERM or ``duration`` s; return the exit status."""
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
+    from rclpy.task import Future
     rclpy.init()
     node = Node('cocpg_recorder')
     # One executor for the whole run: rclpy.spin_once would add and remove the node on every
     # call, which costs a noticeable share of the CPU at thousands of messages per second.
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(node)
+    never = Future()  # spin in slices of 0.1 s (the EventsExecutor's spin_once runs one event)
     try:
         rec = Recorder(node, out, topics or DEFAULT_TOPICS, flush_interval)
     except RecorderError as e:
@@ -170,7 +230,7 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
     try:
         while rclpy.ok() and (t_end is None or time.monotonic() < t_end):
             try:
-                executor.spin_once(timeout_sec=0.1)
+                executor.spin_until_future_complete(never, timeout_sec=0.1)
             except Exception:  # noqa: B902 - SIGTERM may invalidate the context mid-call
                 if rclpy.ok():
                     raise
@@ -178,7 +238,8 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
             if time.monotonic() - last > 5.0:
                 last = time.monotonic()
                 counts = ', '.join(f'{t} {n}' for t, n in rec.received.items())
-                print(f'recorded: {counts}', file=sys.stderr, flush=True)
+                print(f'recorded: {counts}; writer backlog max {rec.max_backlog_s:.3f} s',
+                      file=sys.stderr, flush=True)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -187,7 +248,8 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
         node.destroy_node()
         rclpy.try_shutdown()
     counts = ', '.join(f'{t}: {n}' for t, n in rec.received.items())
-    print(f'wrote {out}: {rec.written} messages ({counts})')
+    print(f'wrote {out}: {rec.written} messages ({counts}); writer backlog max '
+          f'{rec.max_backlog_s:.3f} s', flush=True)
     return 0
 
 

@@ -58,3 +58,133 @@ def test_existing_output_is_refused(tmp_path):
                        cwd=ROOT, env=node_env(), capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and 'exists' in r.stderr
     assert (out / 'keep.txt').read_text() == 'mine' and len(os.listdir(out)) == 1
+
+
+PUBLISHER = os.path.join(ROOT, 'tests', 'stamp_publisher.py')
+TOPICS3 = ('/rec_test/a', '/rec_test/b', '/rec_test/c')
+
+
+def start_recorder(out, *topics):
+    """Start ``cocpg record -o out topics``; stdout is read line by line by the caller."""
+    return subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cli', 'record', '-o', str(out),
+                             *topics], cwd=ROOT, env=node_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def start_publisher(*args):
+    return subprocess.Popen([sys.executable, PUBLISHER, *args], cwd=ROOT, env=node_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def read_line(proc, prefix, timeout):
+    """Return (monotonic time, line) of the next stdout line of ``proc`` starting so."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        if line.startswith(prefix):
+            return time.monotonic(), line.strip()
+    raise AssertionError(f'no line starting with {prefix!r} within {timeout} s')
+
+
+def sigint_and_time(proc, timeout=20.0):
+    """Send SIGINT; return how long the process took to exit, and its remaining stdout."""
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=timeout)
+    return time.monotonic() - t0, out, err
+
+
+def stop_all(*procs):
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
+def backlog_of(wrote_line):
+    return float(wrote_line.split('writer backlog max')[1].split()[0])
+
+
+def test_three_1khz_streams_are_recorded_whole_and_the_writer_keeps_up(tmp_path):
+    out = tmp_path / 'rec'
+    rec = start_recorder(out, *TOPICS3)
+    pub = start_publisher('--topics', *TOPICS3, '--rate', '1000', '--duration', '6',
+                          '--wait-subs')
+    try:
+        announced = {read_line(rec, 'recording', 30.0)[1].split()[1] for _ in TOPICS3}
+        assert announced == set(TOPICS3)
+        read_line(pub, 'start', 60.0)
+        _, end = read_line(pub, 'end', 60.0)
+        _, acked = read_line(pub, 'acked', 30.0)
+        assert acked == 'acked True'
+        stop_s, rest, err = sigint_and_time(rec)
+    finally:
+        stop_all(rec, pub)
+    assert rec.returncode == 0, err
+    sent = int(end.split()[2])
+    assert sent == 6000
+    wrote = [line for line in rest.splitlines() if line.startswith('wrote')][0]
+    assert f'wrote {out}: {3 * sent} messages' in wrote
+    # The writer's largest backlog stays under the flush interval (1 s), so a SIGKILL loses
+    # at most about 1 s; SIGINT stops the recorder within 2 s (issue 16).
+    assert backlog_of(wrote) < 1.0, wrote
+    assert stop_s < 2.0
+    for topic in TOPICS3:
+        stamps, _ = read_stamps(str(out), topic)
+        assert np.array_equal(np.sort(stamps), np.arange(sent) * 1000), topic
+
+
+def test_sigint_mid_stream_writes_all_it_received_within_2_s(tmp_path):
+    out = tmp_path / 'rec'
+    rec = start_recorder(out, *TOPICS3)
+    pub = start_publisher('--topics', *TOPICS3, '--rate', '1000', '--duration', '30',
+                          '--wait-subs')
+    try:
+        for _ in TOPICS3:
+            read_line(rec, 'recording', 30.0)
+        read_line(pub, 'start', 60.0)
+        time.sleep(6.0)
+        stop_s, rest, err = sigint_and_time(rec)
+    finally:
+        stop_all(rec, pub)
+    assert rec.returncode == 0, err
+    assert stop_s < 2.0, f'stopped {stop_s:.2f} s after SIGINT'
+    wrote = [line for line in rest.splitlines() if line.startswith('wrote')][0]
+    assert backlog_of(wrote) < 1.0, wrote
+    for topic in TOPICS3:
+        stamps, _ = read_stamps(str(out), topic)
+        received = int(wrote.split(f'{topic}: ')[1].split(',')[0].split(')')[0])
+        # Everything received is in the bag, and nothing in between is missing.
+        assert len(stamps) == received > 4000, (topic, received)
+        assert np.array_equal(np.sort(stamps), stamps.min() + np.arange(len(stamps)) * 1000)
+
+
+def test_a_topic_that_appears_later_is_announced_and_picked_up(tmp_path):
+    out = tmp_path / 'rec'
+    rec = start_recorder(out, '/rec_test/late')
+    pub = None
+    try:
+        _, waiting = read_line(rec, 'waiting for', 30.0)
+        assert '/rec_test/late' in waiting
+        time.sleep(2.0)
+        # No waiting for the subscription: the stream starts with the publisher.
+        pub = start_publisher('--topics', '/rec_test/late', '--rate', '1000', '--duration',
+                              '4')
+        read_line(pub, 'start', 60.0)
+        _, line = read_line(rec, 'recording /rec_test/late', 10.0)
+        read_line(pub, 'acked', 30.0)
+        _, rest, err = sigint_and_time(rec)
+    finally:
+        stop_all(rec, *([pub] if pub else []))
+    assert rec.returncode == 0, err
+    assert 'sensor_msgs/msg/JointState' in line
+    stamps, _ = read_stamps(str(out), '/rec_test/late')
+    # Message i was sent about i ms after the publisher's first: the first one recorded
+    # tells how long the pick-up took, DDS matching included (the 0.5 s target is
+    # benchmarks/bench_recorder.py's; here, under a test load, within 1.5 s).  From then on
+    # nothing is missing.
+    first = int(stamps.min()) // 1000
+    assert first < 1500, f'picked up {first} ms after the first message'
+    assert np.array_equal(np.sort(stamps), stamps.min() + np.arange(len(stamps)) * 1000)
