@@ -346,6 +346,8 @@ class CocpgNode(Node):
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
 
+    _fill = None  # the message fields _publish_sample fills in place, set at its first call
+
     def _publish_sample(self, stamp_ns: int):
         with self._lock:
             pos, vel = self._ref.tick()
@@ -355,15 +357,26 @@ class CocpgNode(Node):
         if fault and not self._fault_logged:
             self.get_logger().error(f'holding the last safe reference: {fault}')
             self._fault_logged = True
-        msg = self._msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        msg.position = list(pos)
-        msg.velocity = list(vel)
-        self._pub_ref.publish(msg)
+        # Filled in place (issue 16): the stamp and the elements of the message's own
+        # float64 arrays are set directly, instead of new lists that the generated setters
+        # would check element by element and copy into new arrays (0.9 against 2.7 us).
+        # tick() returns 4 finite floats (docs/SAFETY.md, guarantee 1).
+        fill = self._fill
+        if fill is None:
+            msg = self._msg
+            msg.position, msg.velocity = list(pos), list(vel)
+            self._cmd_msg.data = list(pos)
+            fill = self._fill = (msg.header.stamp, msg.position, msg.velocity,
+                                 self._cmd_msg.data)
+        stamp, position, velocity, command = fill
+        stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        position[0], position[1], position[2], position[3] = pos
+        velocity[0], velocity[1], velocity[2], velocity[3] = vel
+        self._pub_ref.publish(self._msg)
         self._phase_msg.data = phase if math.isfinite(phase) else 0.0
         self._pub_phase.publish(self._phase_msg)
         if self._pub_cmd is not None:
-            self._cmd_msg.data = list(pos)
+            command[0], command[1], command[2], command[3] = pos
             self._pub_cmd.publish(self._cmd_msg)
 
     # -- diagnostics -----------------------------------------------------------------------

@@ -3,14 +3,21 @@ A fixed-rate sample loop on a node's clock, shared by cocpg_node and daq_node.
 
 Sample k stands for ``t0 + k / rate_hz`` on the node's clock (ROS time, so ``use_sim_time``
 works) and is handed to ``emit(stamp_ns)`` with that stamp.  A thread sleeps to the next
-sample's time (``time.sleep`` to ``SPIN_BEFORE_S`` before it, then spins); on the system
-clock the deadline comes from the stamp grid itself, so after a stall the wake-ups fall back
-onto it.  A late wake-up emits every sample that fell due, so no sample is skipped and the
-loop never drifts from the clock.  A clock jump (a sim-time reset, a stall longer than
-``MAX_CATCH_UP_S``) re-anchors ``t0``.  Chosen by measurement (docs/BENCHMARKS.md).
+sample's time with ``clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME)``, the clock the node's
+system time is read from, so the deadline is the stamp itself and after a stall the wake-ups
+fall back onto the stamp grid.  The thread's timer slack is set to 1 ns (``prctl``): with
+Linux's default of 50 us every wake-up would be up to 50 us late.  It spins only for the
+part of the measured wake-up error that exceeds ``LATENESS_BUDGET_S`` (at most
+``MAX_SPIN_S``), re-measured every ``SPIN_WINDOW`` samples; where the sleep alone is on time
+(this machine), it does not spin at all.  A late wake-up emits every sample that fell due, so
+no sample is skipped and the loop never drifts from the clock.  A clock jump (a sim-time
+reset, a stall longer than ``MAX_CATCH_UP_S``) re-anchors ``t0``.  On sim time (which need
+not run at wall speed) it polls once a period.  Chosen by measurement (docs/BENCHMARKS.md).
 """
 
 from collections import deque
+import ctypes
+import ctypes.util
 import os
 import sys
 import threading
@@ -21,15 +28,68 @@ from cocpg_ros.ros_params import guard_parameter_services
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-# Sleep until this long before a deadline, then spin: time.sleep overshoots by 50-100 us.
-# The spin costs about SPIN_BEFORE_S * rate_hz of a core (6 % at 1 kHz).
-SPIN_BEFORE_S = 60e-6
+# A wake-up this late is fine without a spin; the spin makes up only what the measured
+# wake-up error (its 90th percentile) exceeds it by, up to MAX_SPIN_S.
+LATENESS_BUDGET_S = 100e-6
+MAX_SPIN_S = 150e-6
+SPIN_WINDOW = 1000  # wake-ups per re-measurement of the spin
+SPIN_QUANTILE = 0.9
 # A wake-up that finds more than this many samples due re-anchors instead of catching up
 # (a stalled process or a clock jump): catching up seconds of samples at once is not useful.
 MAX_CATCH_UP_S = 0.25
 LATENESS_WINDOW = 2000  # samples kept for the lateness percentiles
 GIL_SWITCH_INTERVAL_S = 1e-4  # bounds how long a busy callback holds back the sample loop
 CALLBACK_ERRORS_LOGGED = 10
+TIMER_SLACK_NS = 1
+
+_CLOCK_REALTIME = 0
+_TIMER_ABSTIME = 1
+_PR_SET_TIMERSLACK = 29
+_EINTR = 4
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [('tv_sec', ctypes.c_long), ('tv_nsec', ctypes.c_long)]
+
+
+def _load_libc():
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6', use_errno=True)
+        libc.clock_nanosleep.argtypes = [ctypes.c_int, ctypes.c_int,
+                                         ctypes.POINTER(_Timespec), ctypes.c_void_p]
+        libc.prctl.argtypes = [ctypes.c_int, ctypes.c_ulong, ctypes.c_ulong, ctypes.c_ulong,
+                               ctypes.c_ulong]
+        return libc
+    except (OSError, AttributeError):
+        return None  # not Linux/glibc: time.sleep stands in
+
+
+_LIBC = _load_libc() if sys.platform.startswith('linux') else None
+
+
+def sleep_until_ns(deadline_ns: int) -> None:
+    """
+    Sleep until ``time.time_ns()`` reaches ``deadline_ns`` (the system clock, absolute).
+
+    ``clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME)`` through ctypes (which releases the
+    GIL); elsewhere ``time.sleep`` of the time left.
+    """
+    if _LIBC is None:
+        left = (deadline_ns - time.time_ns()) * 1e-9
+        if left > 0.0:
+            time.sleep(left)
+        return
+    ts = _Timespec(deadline_ns // 1_000_000_000, deadline_ns % 1_000_000_000)
+    while _LIBC.clock_nanosleep(_CLOCK_REALTIME, _TIMER_ABSTIME, ctypes.byref(ts),
+                                None) == _EINTR:
+        pass
+
+
+def set_timer_slack(ns: int = TIMER_SLACK_NS) -> bool:
+    """Set the calling thread's timer slack (Linux); return True if it was set."""
+    if _LIBC is None:
+        return False
+    return _LIBC.prctl(_PR_SET_TIMERSLACK, ns, 0, 0, 0) == 0
 
 
 class FixedRateLoop:
@@ -38,7 +98,8 @@ class FixedRateLoop:
 
     Attributes (read by diagnostics): ``samples``, ``reanchors``, ``errors``, ``lateness``
     (deque of the last ``LATENESS_WINDOW`` lateness values in s: the clock at wake-up minus
-    the stamp of the first due sample).
+    the stamp of the first due sample), ``spin_s`` (the spin before each deadline now in
+    use) and ``wake_errors`` (the last ``SPIN_WINDOW`` errors of the sleep alone, s).
     """
 
     def __init__(self, node, rate_hz: int, emit: Callable[[int], None], name: str,
@@ -49,6 +110,9 @@ class FixedRateLoop:
         self.name = name
         self.realtime_priority = int(realtime_priority)
         self.lateness = deque(maxlen=LATENESS_WINDOW)
+        self.wake_errors = deque(maxlen=SPIN_WINDOW)
+        self.spin_s = 0.0
+        self._wakes = 0
         self.samples = 0
         self.reanchors = 0
         self.errors = 0
@@ -80,6 +144,7 @@ class FixedRateLoop:
         return [1e6 * late[min(int(q * len(late)), len(late) - 1)] for q in qs]
 
     def _set_realtime(self) -> None:
+        set_timer_slack()
         prio = self.realtime_priority
         if prio <= 0:
             return
@@ -90,6 +155,31 @@ class FixedRateLoop:
             self.node.get_logger().warning(f'realtime_priority {prio} refused ({e}); running '
                                            'with normal scheduling')
 
+    def _retune_spin(self) -> None:
+        """Spin for what the measured wake-up error exceeds the budget by (bounded)."""
+        errs = sorted(self.wake_errors)
+        p = errs[min(int(SPIN_QUANTILE * len(errs)), len(errs) - 1)]
+        self.spin_s = min(max(p - LATENESS_BUDGET_S, 0.0), MAX_SPIN_S)
+
+    def _wait_wall(self, stamp: int) -> int:
+        """Sleep (then spin if needed) to ``stamp`` on the system clock; return the time."""
+        spin_ns = int(self.spin_s * 1e9)
+        target = stamp - spin_ns
+        if target - time.time_ns() > 0:
+            sleep_until_ns(target)
+            woke = time.time_ns()
+            self.wake_errors.append((woke - target) * 1e-9)
+            self._wakes += 1
+            if self._wakes % SPIN_WINDOW == 0:
+                self._retune_spin()
+            if spin_ns:
+                while woke < stamp:
+                    woke = time.time_ns()
+            return woke
+        # The node's clock without sim time is the system clock: time.time_ns() reads the
+        # same (CLOCK_REALTIME) for a fraction of the cost of clock.now() (8 us here).
+        return time.time_ns()
+
     def _run(self):
         self._set_realtime()
         period_ns = 1_000_000_000 // self.rate_hz
@@ -99,21 +189,13 @@ class FixedRateLoop:
         t0 = clock.now().nanoseconds
         k = 0  # next sample index; sample k stands for t0 + k * period
         while self.running and rclpy.ok(context=self.node.context):
-            # Wake when the next sample's time comes; on sim time (which need not run at
-            # wall speed) poll once a period.
             sim = clock.ros_time_is_active
             stamp = t0 + k * period_ns
-            mono = time.monotonic()
             if sim:
-                deadline = mono + period_s
+                time.sleep(period_s)
+                now = clock.now().nanoseconds
             else:
-                deadline = mono + (stamp - clock.now().nanoseconds) * 1e-9
-            remaining = deadline - mono
-            if remaining > SPIN_BEFORE_S:
-                time.sleep(remaining - SPIN_BEFORE_S)
-            while time.monotonic() < deadline:
-                pass
-            now = clock.now().nanoseconds
+                now = self._wait_wall(stamp)
             due = (now - t0) // period_ns + 1 - k  # samples whose time has come
             if due > 0 and not sim:
                 # Lateness against the stamp of the first due sample: what a subscriber sees.

@@ -3,7 +3,7 @@
 
 Each message is stored as it arrived on the wire (its own header stamp untouched), with the
 receive time as the bag's log time.  Topics may appear late: the graph is looked up every
-``DISCOVERY_PERIOD_S`` (0.1 s) until every requested topic is subscribed, and each
+``DISCOVERY_PERIOD_S`` (50 ms) until every requested topic is subscribed, and each
 subscription is announced on stdout (``recording TOPIC (TYPE), S s after start``; the
 node's log on stderr says it too).  Subscriptions only append
 the serialized bytes to a deque; one writer thread takes everything queued every
@@ -33,7 +33,7 @@ import time
 from typing import Dict, Sequence
 
 DEFAULT_TOPICS = ('/cocpg/reference', '/cocpg/phase', '/daq/joint_states')
-DISCOVERY_PERIOD_S = 0.1  # a topic is subscribed within this long of being seen
+DISCOVERY_PERIOD_S = 0.05  # a topic is subscribed within this long of being seen
 WRITE_PERIOD_S = 0.02  # the writer takes what is queued this often
 FLUSH_INTERVAL_S = 1.0  # longest time a received message stays in memory only
 FLUSH_RANGE_S = (0.05, 60.0)
