@@ -17,7 +17,11 @@ deterministic and testable offline.  One :meth:`Reference.tick` per sample:
    is not finite is never passed on: the last safe output is held and the reference
    reports a fault.
 
-The output map itself is :func:`cocpg_core.output_map.paper_angles`.
+The output map is the harmonic one (:func:`cocpg_core.output_map.harmonic_angles`,
+:class:`~cocpg_core.map_params.MapConfig`) or the paper's
+(:func:`cocpg_core.output_map.paper_angles`), evaluated per source from its state.  Its
+coefficients ramp with the smootherstep like the other map parameters; a switch between the
+two cross-fades their outputs over ``transition_time``.
 """
 
 import math
@@ -26,7 +30,8 @@ from typing import List, Optional, Sequence, Tuple
 from .generator import Generator
 from .limits import (ACCELERATION_RANGE, braking_speed, DEFAULT_LIMITS, JOINTS,  # noqa: F401
                      Limiter, Limits, POSITION_RANGE, VELOCITY_RANGE)
-from .output_map import paper_angles
+from .map_params import effective, MapConfig
+from .output_map import harmonic_angles, paper_angles, polar_table
 from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
 
 MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta') + GAIN_NAMES + OFFSET_NAMES
@@ -141,6 +146,8 @@ class Reference:
         Standing angles in degrees (``JOINTS`` order), used when disabled.
     enabled : bool
         Start walking (blending in from the standing pose) or standing.
+    output_map : MapConfig, optional
+        The output map; default the paper's (the node's default is the harmonic one).
 
     Notes
     -----
@@ -152,7 +159,7 @@ class Reference:
     def __init__(self, params: CocpgParams, rate_hz: float, transition_time: float = 1.0,
                  limits: Limits = DEFAULT_LIMITS,
                  standing_pose: Sequence[float] = DEFAULT_STANDING_POSE,
-                 enabled: bool = True):
+                 enabled: bool = True, output_map: Optional[MapConfig] = None):
         self.rate_hz = float(rate_hz)
         self.dt = 1.0 / self.rate_hz
         self.set_transition_time(transition_time)
@@ -171,6 +178,13 @@ class Reference:
         self._map_to = dict(self._map)
         self._map_changed()
         self._ramp_ticks = self._ramp_len = 0
+        # The output map's kind (a weight: 1 = harmonic, 0 = paper, between while they
+        # cross-fade) and the harmonic curves as base + follow * N(omega) (map_params.py).
+        self.output_map = MapConfig(kind='paper') if output_map is None else output_map
+        self._hmap = self._hmap_to = self._hmap_state(self.output_map)
+        self._hmap_from = self._hmap
+        self._hcoef_omega = None
+        self._hcoef = effective(self._hmap[1], self._hmap[2], self._omega)
         self._steer: Optional[OmegaSteer] = None  # omega steered by the sync, if any
         # The output (rad, rad/s) and its bounds.
         self.limiter = Limiter(limits, self.dt, [v * DEG for v in self.standing_pose])
@@ -242,13 +256,40 @@ class Reference:
         if params.omega != old.omega or any(getattr(params, n) != self._map_to[n]
                                             for n in MAP_NAMES):
             self._omega_from, self._omega_to = self._omega, params.omega
-            self._map_from = dict(self._map)
+            self._start_ramp()
             self._map_to = {n: getattr(params, n) for n in MAP_NAMES}
-            self._ramp_ticks, self._ramp_len = 0, self._transition_ticks
         if params.shape != old.shape:
             new = Generator(params.replace(omega=self._omega), self.rate_hz,
                             state=self._gait.state, phase=self._gait.phase())
             self._switch_gait(new)
+
+    def set_output_map(self, output_map: MapConfig) -> None:
+        """
+        Move to another output map without a jump.
+
+        The harmonic coefficients (with cadence and follow_cadence) ramp with the smootherstep
+        over ``transition_time``; a switch between the harmonic and the paper's map
+        cross-fades their outputs over the same time.
+        """
+        if not isinstance(output_map, MapConfig):
+            raise TypeError(f'output_map must be a MapConfig, got {type(output_map).__name__}')
+        if output_map == self.output_map:
+            return
+        self.output_map = output_map
+        self._omega_from, self._omega_to = self._omega, self.params.omega
+        self._start_ramp()
+        self._hmap_to = self._hmap_state(output_map)
+
+    @staticmethod
+    def _hmap_state(cfg: MapConfig):
+        """Return ``(harmonic weight, base lists, follow)``: what ramps (map_params.py)."""
+        return (1.0 if cfg.harmonic else 0.0, cfg.base(), cfg.follow_cadence)
+
+    def _start_ramp(self) -> None:
+        """Start a ramp of omega and the output map from where they are now."""
+        self._map_from = dict(self._map)
+        self._hmap_from = self._hmap
+        self._ramp_ticks, self._ramp_len = 0, self._transition_ticks
 
     def _switch_gait(self, new: Generator) -> None:
         self._gait = new
@@ -315,8 +356,7 @@ class Reference:
             return
         self._steer = None
         self._omega_from, self._omega_to = self._omega, self.params.omega
-        self._map_from = dict(self._map)
-        self._ramp_ticks, self._ramp_len = 0, self._transition_ticks
+        self._start_ramp()
 
     @property
     def omega(self) -> float:
@@ -350,16 +390,42 @@ class Reference:
             for n in MAP_NAMES:
                 self._map[n] = self._map_from[n] + (self._map_to[n] - self._map_from[n]) * s
             self._map_changed()
+            self._hmap = self._blend_hmap(s)
+            self._hcoef_omega = None
         if self._steer is not None:  # the sync owns omega; the output map still ramps
             self._omega = self._steer.advance(omega, self.dt)
+        if self._omega != self._hcoef_omega and self._hmap[0] > 0.0:
+            # The harmonic curves follow cadence: recomputed whenever omega moves.
+            self._hcoef = effective(self._hmap[1], self._hmap[2], self._omega)
+            self._hcoef_omega = self._omega
+
+    def _blend_hmap(self, s: float):
+        (w0, b0, f0), (w1, b1, f1) = self._hmap_from, self._hmap_to
+        if s >= 1.0:
+            return self._hmap_to
+        n = max(len(b0[0]), len(b1[0]))
+        base = []
+        for r0, r1 in zip(b0, b1):
+            r0 = list(r0) + [0.0] * (n - len(r0))
+            r1 = list(r1) + [0.0] * (n - len(r1))
+            base.append([a + (b - a) * s for a, b in zip(r0, r1)])
+        return (w0 + (w1 - w0) * s, base, f0 + (f1 - f0) * s)
 
     def _angles_deg(self, gen: Optional[Generator]):
         if gen is None:
             return self.standing_pose
-        m = self._map
         x1, x2, x3, x4 = gen.state
-        return paper_angles(x1, x2, x3, x4, m['d11'], m['d22'], m['theta'], self._gains,
-                            self._offsets)
+        mix = self._hmap[0]
+        if mix >= 1.0:
+            return harmonic_angles(x1, x2, x3, x4, polar_table(gen.cycle), self._hcoef)
+        m = self._map
+        paper = paper_angles(x1, x2, x3, x4, m['d11'], m['d22'], m['theta'], self._gains,
+                             self._offsets)
+        if mix <= 0.0:
+            return paper
+        # Cross-fade of a switch between the maps (smootherstep weight).
+        h = harmonic_angles(x1, x2, x3, x4, polar_table(gen.cycle), self._hcoef)
+        return tuple(p + mix * (q - p) for p, q in zip(paper, h))
 
     def _map_changed(self) -> None:
         m = self._map
