@@ -7,6 +7,7 @@ from typing import Optional, Sequence, Tuple
 import numpy as np
 
 from .generator import check_state, Generator
+from .map_params import MapConfig
 from .model import joint_angles
 from .params import CocpgParams
 
@@ -42,7 +43,7 @@ class Simulation:
 def simulate(params: CocpgParams, duration: float, rate_hz: float,
              initial_state: Optional[Sequence[float]] = None,
              perturbations: Sequence[Tuple[float, Sequence[float]]] = (),
-             progress: bool = False) -> Simulation:
+             progress: bool = False, output_map: Optional[MapConfig] = None) -> Simulation:
     """
     Simulate ``duration`` seconds at ``rate_hz`` with the node's fixed-step integrator.
 
@@ -60,6 +61,9 @@ def simulate(params: CocpgParams, duration: float, rate_hz: float,
         State pulses (model coordinates) added at the first sample at or after ``time_s``.
     progress : bool
         Print progress to stderr for long runs.
+    output_map : MapConfig, optional
+        The output map of ``angles``; default the paper's (``joint_angles``).  The harmonic
+        one is evaluated from the states with its curves at ``params.omega``.
 
     """
     if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
@@ -79,6 +83,11 @@ def simulate(params: CocpgParams, duration: float, rate_hz: float,
             gen.step()
         if report and (i + 1) % report == 0:
             print(f'simulated {t[i]:.1f} of {duration:g} s', file=sys.stderr, flush=True)
-    angles = joint_angles(states.T, params).T
+    if output_map is not None and output_map.harmonic:
+        from .output_map import harmonic_angles_array, polar_table
+        angles = harmonic_angles_array(states, polar_table(gen.cycle),
+                                       output_map.at(params.omega))
+    else:
+        angles = joint_angles(states.T, params).T
     return Simulation(params=params, t=t, states=states, angles=angles,
                       guard_events=gen.guard_events, faults=gen.faults)

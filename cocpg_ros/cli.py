@@ -12,7 +12,7 @@ import sys
 from typing import List, Optional, Sequence
 
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SPECS
-from cocpg_ros.params_file import load_model_parameters, ParamsFileError
+from cocpg_ros.params_file import load_map_config, load_model_parameters, ParamsFileError
 
 JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 CSV_HEADER = ('time',) + JOINTS + ('x1', 'x2', 'x3', 'x4')
@@ -56,12 +56,17 @@ def _floats(text: str, n: int, what: str) -> List[float]:
         raise UsageError(f'{what} needs {n} comma-separated numbers, got {text!r}') from None
 
 
+MAP_SETS = {'harmonic.cadence': 'cadence', 'harmonic.follow_cadence': 'follow_cadence'}
+
+
 def _parse_set(items: Sequence[str]) -> dict:
     out = {}
     for item in items:
         name, sep, value = item.partition('=')
         if not sep:
             raise UsageError(f'--set takes NAME=VALUE, got {item!r}')
+        if name in MAP_SETS:
+            continue  # read by build_map
         if name not in SPECS:
             raise UsageError(f'--set: unknown parameter {name!r}; known: {", ".join(SPECS)}')
         try:
@@ -86,6 +91,31 @@ def build_params(params_file: Optional[str], sets: Sequence[str]) -> CocpgParams
         raise UsageError(str(e)) from None
 
 
+def build_map(params_file: Optional[str], sets: Sequence[str], kind: Optional[str]):
+    """Return the output map from defaults, the params file, ``--set`` and ``--output-map``."""
+    from cocpg_core.map_params import MapConfig
+    try:
+        cfg = load_map_config(params_file) if params_file else MapConfig()
+    except ParamsFileError as e:
+        raise UsageError(str(e)) from None
+    changes = {}
+    for item in sets:
+        name, _, value = item.partition('=')
+        if name in MAP_SETS:
+            try:
+                changes[MAP_SETS[name]] = float(value)
+            except ValueError:
+                raise UsageError(f'--set {name}: {value!r} is not a number') from None
+    if kind is not None:
+        changes['kind'] = kind
+    try:
+        return MapConfig(**{'kind': cfg.kind, 'coefficients': cfg.coefficients,
+                            'cadence': cfg.cadence, 'follow_cadence': cfg.follow_cadence,
+                            **changes})
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+
+
 def _parser() -> argparse.ArgumentParser:
     ranges = '; '.join(f'{s.name} [{s.low:g}, {s.high:g}] {s.unit}' for s in PARAM_SPECS)
     top = _Parser(prog='cocpg', description='Cardioid-oscillator CPG gait references '
@@ -102,7 +132,12 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument('--params-file', metavar='FILE',
                      help='ROS params file of the node (cocpg: ros__parameters: ...)')
     sim.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
-                     help='set a parameter by its node name; repeatable; wins over the file')
+                     help='set a parameter by its node name (a model parameter, '
+                     'harmonic.cadence or harmonic.follow_cadence); repeatable; wins over '
+                     'the file')
+    sim.add_argument('--output-map', choices=('harmonic', 'paper'),
+                     help="output map of the angles (default: the params file's, else "
+                     'harmonic); paper: Eqs. 21-27 with d11, d22, p1, p3, theta')
     sim.add_argument('--initial-state', metavar='X1,X2,X3,X4',
                      help='initial state in model coordinates (docs/MODEL.md); default: on '
                      'the locked cycle at phase 0')
@@ -220,7 +255,9 @@ def _evaluate(args) -> int:
 
 
 def _fit(args) -> int:
-    from cocpg_core.fit import fit_cocpg
+    from cocpg_core.cycle import locked_cycle
+    from cocpg_core.fit import fit_cocpg, fit_harmonic
+    from cocpg_core.map_params import COEFFICIENT_NAMES
     from cocpg_ros import evaluation
     from cocpg_ros.gait_io import GaitDataError
     if os.path.exists(args.output) and not args.force:
@@ -234,19 +271,32 @@ def _fit(args) -> int:
         model = fit_cocpg(t, meas, knee_weight=args.knee_weight,
                           progress=lambda m: print(m, file=sys.stderr, flush=True))
         quality = evaluation.fit_quality(model, t, meas)
+        harmonic = fit_harmonic(t, meas, left_lag=locked_cycle(model.params).left_lag)
+        h_quality = evaluation.fit_quality(harmonic, t, meas)
     except (GaitDataError, ValueError) as e:
         raise UsageError(str(e)) from None
     legs = {(False, False): 'legs share the map',
             (True, False): 'per-leg hip gain and offset', (False, True): 'per-leg knee gain '
             'and offset', (True, True): 'per-leg hip and knee gains and offsets'}
     comment = (f'from {os.path.normpath(args.bag)} {args.measured}: {len(t)} samples, '
-               f'{model.strides} strides; {legs[model.map.asymmetric]}\n'
-               'per-stride RMS (deg) ' + ', '.join(
-                   f'{j} {v:.2f}' for j, v in quality['per_stride']['rms'].items()))
-    # The phase the fitted gait has at the wearer's hip maximum, for the sync with the wearer.
-    offset = min(max(-model.phase_shift, -0.5), 0.5)
-    evaluation.write_params_file(model.params, args.output, comment, extra={
-        'sync.phase_offset': (offset, "strides: the fit's phase at the wearer's hip maximum")})
+               f'{model.strides} strides; paper map: {legs[model.map.asymmetric]}\n'
+               'paper map per-stride RMS (deg) ' + ', '.join(
+                   f'{j} {v:.2f}' for j, v in quality['per_stride']['rms'].items()) + '\n'
+               f'harmonic map ({harmonic.harmonics} harmonics per joint, per leg) per-stride '
+               'RMS (deg) ' + ', '.join(
+                   f'{j} {v:.2f}' for j, v in h_quality['per_stride']['rms'].items()))
+    # The phase the fitted gait has at the wearer's hip maximum, for the sync with the wearer:
+    # 0 for the harmonic map (its right hip maximum is phase 0 by construction); the paper's
+    # map puts its own maximum -phase_shift away.
+    paper_offset = min(max(-model.phase_shift, -0.5), 0.5)
+    extra = {'output_map': ('harmonic', 'the fitted harmonic map (paper: Eqs. 21-27 above)')}
+    for name, coef in zip(COEFFICIENT_NAMES, harmonic.coefficients):
+        extra[name] = (list(coef), "deg: [c0, a1, b1, ...] over its own leg's phase")
+    extra['harmonic.cadence'] = (harmonic.omega, 'Hz: the stride frequency of the fit')
+    extra['harmonic.follow_cadence'] = (1.0, "share of the population's change with speed")
+    extra['sync.phase_offset'] = (0.0, "strides: the fit's phase at the wearer's hip maximum "
+                                  f'(with output_map: paper use {paper_offset:.4f})')
+    evaluation.write_params_file(model.params, args.output, comment, extra=extra)
     p = model.params
     print(f'fitted in {model.seconds:.1f} s ({model.evaluations} candidate shapes): omega '
           f'{p.omega:.4f} Hz, a {p.a:.3f}, b {p.b:.3f}, c {p.c:.3f}, sigma {p.sigma:.3f}, '
@@ -264,6 +314,19 @@ def _fit(args) -> int:
             vals = quality[align][stat]
             tag = f'{align.replace("_", " ")} {"RMS" if stat == "rms" else "max"}'
             print(f'{tag:22s}' + ''.join(f'{vals[j]:12.2f}' for j in JOINTS))
+    print(f'harmonic map: {harmonic.harmonics} harmonics per joint, fitted per leg on '
+          f'{harmonic.strides} strides; per-stride error (deg, median over strides)')
+    print(f'{"":22s}' + ''.join(f'{j:>12s}' for j in JOINTS))
+    for tag, errs in (('in-sample RMS', harmonic.in_sample),
+                      ('held-out RMS', harmonic.held_out),
+                      ('held-out max', harmonic.held_out),
+                      ('2nd half RMS', harmonic.held_out_halves)):
+        stat = 'max_abs' if 'max' in tag else 'rms'
+        print(f'{tag:22s}' + ''.join(f'{errs[j][stat]:12.2f}' for j in JOINTS))
+    print('(in-sample: fitted on the even strides, checked on them; held-out: checked on the '
+          'odd strides; 2nd half: fitted on the first half, checked on the second)')
+    for w in harmonic.warnings:
+        print(f'warning: {w}', file=sys.stderr)
     fs_m, fs_r = quality['measured']['forward_share'], quality['reference']['forward_share']
     print(f'forward share (right hip): measured {100 * fs_m["right_hip"]:.1f} %, fitted '
           f'{100 * fs_r["right_hip"]:.1f} %; stride frequency measured '
@@ -289,6 +352,7 @@ def _simulate(args) -> int:
     from cocpg_core.generator import check_state
     from cocpg_core.simulate import simulate
     params = build_params(args.params_file, args.set)
+    out_map = build_map(args.params_file, args.set, args.output_map)
     state = None
     if args.initial_state is not None:
         try:
@@ -317,7 +381,7 @@ def _simulate(args) -> int:
     if not (0.0 < args.duration <= 86400.0):
         raise UsageError(f'--duration must be in (0, 86400] s, got {args.duration:g}')
     sim = simulate(params, args.duration, args.rate, initial_state=state,
-                   perturbations=pulses, progress=True)
+                   perturbations=pulses, progress=True, output_map=out_map)
     try:
         with open(args.output, 'w', newline='', encoding='utf-8') as f:
             w = csv.writer(f)

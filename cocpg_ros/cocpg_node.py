@@ -28,6 +28,9 @@ import time
 from typing import List
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
+from cocpg_core.map_params import (CADENCE_RANGE, check_within_limits, COEFFICIENT_NAMES,
+                                   DEFAULT_CADENCE, default_coefficients, FOLLOW_RANGE,
+                                   MapConfig, OUTPUT_MAPS)
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS, Limits,
                                   Reference)
@@ -68,6 +71,58 @@ DOUBLE_ARRAYS = {
 }
 
 
+# --- issue 11: the output map's parameters (one block, for the coming parameter table) -----
+# (name, type, default, range, unit, description).  All live: coefficients, cadence and
+# follow_cadence ramp in over transition_time, a switch of output_map cross-fades the two
+# maps' outputs; a change is refused with the reason when a coefficient array is malformed or
+# its curve (at any omega) leaves position_limits; a later narrowing of position_limits is
+# not refused on account of the curve (the limiter acts and diagnostics report it).
+MAP_PARAMETERS = (
+    ('output_map', 'string', 'harmonic', ' or '.join(OUTPUT_MAPS), '-',
+     "output map: harmonic (each joint a Fourier series of its leg oscillator's phase, read "
+     'from the state; docs/MODEL.md) or paper (Eqs. 21-27 with d11, d22, p1, p3, theta and '
+     'the per-leg trims)'),
+) + tuple(
+    (name, 'double[]', list(coef), 'an odd number of values, 3 to 21, each in [-180, 180]',
+     'deg', f'harmonic map of {name.split(".")[1].replace("_", " ")}: [c0, a1, b1, ..., aK, '
+     "bK], angle = c0 + sum a_k cos(2 pi k phi) + b_k sin(2 pi k phi) over its own leg's "
+     "phase phi (0 = that hip oscillator's maximum); holds at harmonic.cadence")
+    for name, coef in zip(COEFFICIENT_NAMES, default_coefficients())
+) + (
+    ('harmonic.cadence', 'double', DEFAULT_CADENCE, CADENCE_RANGE, 'Hz',
+     "stride frequency at which the harmonic coefficients hold (cocpg fit: the wearer's)"),
+    ('harmonic.follow_cadence', 'double', 1.0, FOLLOW_RANGE, '1',
+     "share of the population's change of shape with speed (Schwartz et al. 2008) added as "
+     'omega moves away from harmonic.cadence (0: the curves stay as given)'),
+)
+MAP_NAMES = frozenset(p[0] for p in MAP_PARAMETERS)
+
+
+def _declare_map_parameters(node) -> None:
+    for name, kind, default, rng, unit, text in MAP_PARAMETERS:
+        if kind == 'double':
+            node.declare_parameter(name, float(default), _descriptor(
+                f'{text} ({unit})', lo=rng[0], hi=rng[1]))
+        else:
+            node.declare_parameter(name, default, _descriptor(f'{text} ({unit}; {rng})'))
+
+
+def _map_config(value, changes: dict, limits) -> MapConfig:
+    """Validate the map parameters; check the curve against the limits if the map changes."""
+    try:
+        cfg = MapConfig(kind=value('output_map'),
+                        coefficients=tuple(value(n) for n in COEFFICIENT_NAMES),
+                        cadence=float(value('harmonic.cadence')),
+                        follow_cadence=float(value('harmonic.follow_cadence')))
+        if not changes or MAP_NAMES & set(changes):
+            check_within_limits(cfg, [v / DEG for v in limits.lower],
+                                [v / DEG for v in limits.upper])
+    except (TypeError, ValueError) as e:
+        raise ConfigError(str(e)) from None
+    return cfg
+# --- end of issue 11's block ------------------------------------------------------------
+
+
 class ConfigError(ValueError):
     """A parameter value the node cannot start with; the message names it."""
 
@@ -87,8 +142,9 @@ class CocpgNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         self._double_names = ({s.name for s in PARAM_SPECS} | {'transition_time'}
-                              | SyncWiring.DOUBLE_NAMES)
-        self._array_names = set(DOUBLE_ARRAYS)
+                              | SyncWiring.DOUBLE_NAMES
+                              | {p[0] for p in MAP_PARAMETERS if p[1] == 'double'})
+        self._array_names = set(DOUBLE_ARRAYS) | set(COEFFICIENT_NAMES)
         self._accept_integer_overrides()
         self._declare()
         self._check_overrides()
@@ -98,7 +154,8 @@ class CocpgNode(Node):
         self._lock = threading.Lock()
         self._ref = Reference(cfg['params'], self.rate_hz, cfg['transition_time'],
                               cfg['limits'], cfg['standing_pose'],
-                              enabled=bool(self.get_parameter('start_enabled').value))
+                              enabled=bool(self.get_parameter('start_enabled').value),
+                              output_map=cfg['output_map'])
         self._perturbation = cfg['perturbation']
         self._pending = None
         self._sync = SyncWiring(self, self._lock, self._ref, cfg['sync'])
@@ -175,6 +232,7 @@ class CocpgNode(Node):
             'start walking (blending in from the standing pose) instead of standing; '
             'read-only', read_only=True))
         SyncWiring.declare(self)
+        _declare_map_parameters(self)
 
     def _check_overrides(self):
         overrides = getattr(self, '_parameter_overrides', {}) or {}
@@ -230,7 +288,8 @@ class CocpgNode(Node):
             raise ConfigError(str(e)) from None
         return {'params': params, 'limits': limits, 'transition_time':
                 float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
-                'perturbation': arrays['perturbation'], 'sync': sync}
+                'perturbation': arrays['perturbation'], 'sync': sync,
+                'output_map': _map_config(value, changes, limits)}
 
     def joint_names_param(self) -> List[str]:
         """Return the (read-only) joint names."""
@@ -291,6 +350,7 @@ class CocpgNode(Node):
             self._ref.standing_pose = tuple(cfg['standing_pose'])
             self._ref.set_transition_time(cfg['transition_time'])
             self._ref.set_params(cfg['params'])
+            self._ref.set_output_map(cfg['output_map'])
             self._perturbation = cfg['perturbation']
         self._sync.apply(cfg['sync'])
         self.get_logger().info('parameters changed: ' + ', '.join(

@@ -221,6 +221,15 @@ def yaml_float(value: float) -> str:
     return text
 
 
+def yaml_value(value) -> str:
+    """Return a float, a list of floats or a plain word as YAML (floats: :func:`yaml_float`)."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(yaml_float(v) for v in value) + ']'
+    return yaml_float(value)
+
+
 def write_params_file(params: CocpgParams, path: str, comment: str = '',
                       extra: Optional[Dict[str, float]] = None) -> None:
     """
@@ -236,7 +245,7 @@ def write_params_file(params: CocpgParams, path: str, comment: str = '',
     for spec in PARAM_SPECS:
         lines.append(f'    {spec.name}: {yaml_float(values[spec.name])}    # {spec.unit}')
     for name, (value, note) in (extra or {}).items():
-        lines.append(f'    {name}: {yaml_float(value)}    # {note}')
+        lines.append(f'    {name}: {yaml_value(value)}    # {note}')
     with open(path, 'w', encoding='utf-8') as f:
         f.write('\n'.join(lines) + '\n')
 

@@ -7,6 +7,7 @@ it with PyYAML so that they need no ROS installation.
 
 from typing import Dict
 
+from cocpg_core.map_params import COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import SPECS
 import yaml
 
@@ -20,7 +21,9 @@ NODE_ONLY_PARAMETERS = frozenset({
     'sync.enabled', 'sync.joint', 'sync.timeout', 'sync.frequency_gain', 'sync.phase_gain',
     'sync.omega_min', 'sync.omega_max', 'sync.max_omega_rate', 'sync.max_phase_correction',
     'sync.phase_offset', 'sync.hysteresis',
-})
+    # The output map (cocpg_core/map_params.py; read by load_map_config).
+    'output_map', 'harmonic.cadence', 'harmonic.follow_cadence',
+}) | frozenset(COEFFICIENT_NAMES)
 
 
 class ParamsFileError(ValueError):
@@ -53,6 +56,53 @@ def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, fl
         parameter name or a bad value.
 
     """
+    merged = _node_section(path, node_name)
+    out = {}
+    for name, value in merged.items():
+        if name in SPECS:
+            spec = SPECS[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    spec.low <= float(value) <= spec.high):
+                raise ParamsFileError(
+                    f'{path}: parameter {name} = {value!r} is invalid: allowed '
+                    f'[{spec.low:g}, {spec.high:g}] {spec.unit}')
+            out[name] = float(value)
+        elif name not in NODE_ONLY_PARAMETERS:
+            raise ParamsFileError(f'{path}: unknown parameter {name!r} for node {node_name!r}')
+    return out
+
+
+def load_map_config(path: str, node_name: str = NODE_NAME) -> MapConfig:
+    """
+    Return the output map the params file at ``path`` sets (defaults for what it leaves out).
+
+    ``output_map``, ``harmonic.right_hip`` ... ``harmonic.left_knee``, ``harmonic.cadence``
+    and ``harmonic.follow_cadence``; ParamsFileError names a bad one.
+    """
+    merged = _node_section(path, node_name)
+    kwargs = {}
+    if 'output_map' in merged:
+        kwargs['kind'] = merged['output_map']
+    if any(n in merged for n in COEFFICIENT_NAMES):
+        defaults = MapConfig().coefficients
+        kwargs['coefficients'] = tuple(merged.get(n, d) for n, d in
+                                       zip(COEFFICIENT_NAMES, defaults))
+        for n in COEFFICIENT_NAMES:
+            if n in merged and not isinstance(merged[n], list):
+                raise ParamsFileError(f'{path}: {n} must be a list of numbers, got '
+                                      f'{merged[n]!r}')
+    for key, name in (('cadence', 'harmonic.cadence'),
+                      ('follow_cadence', 'harmonic.follow_cadence')):
+        if name in merged:
+            kwargs[key] = merged[name]
+    try:
+        return MapConfig(**kwargs)
+    except ValueError as e:
+        raise ParamsFileError(f'{path}: {e}') from None
+
+
+def _node_section(path: str, node_name: str) -> Dict[str, object]:
+    """Return the flattened parameters of ``node_name`` in the params file at ``path``."""
     try:
         with open(path, encoding='utf-8') as f:
             doc = yaml.safe_load(f)
@@ -76,16 +126,4 @@ def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, fl
     if not found:
         raise ParamsFileError(f'{path}: no section for node {node_name!r} '
                               f'(top-level keys: {", ".join(map(str, doc))})')
-    out = {}
-    for name, value in merged.items():
-        if name in SPECS:
-            spec = SPECS[name]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    spec.low <= float(value) <= spec.high):
-                raise ParamsFileError(
-                    f'{path}: parameter {name} = {value!r} is invalid: allowed '
-                    f'[{spec.low:g}, {spec.high:g}] {spec.unit}')
-            out[name] = float(value)
-        elif name not in NODE_ONLY_PARAMETERS:
-            raise ParamsFileError(f'{path}: unknown parameter {name!r} for node {node_name!r}')
-    return out
+    return merged

@@ -53,3 +53,15 @@ cocpg:
     sync.max_phase_correction: 0.4  # largest temporary frequency offset, share of omega
     sync.phase_offset: 0.0         # strides: generator phase wanted at the hip maximum
     sync.hysteresis: 4.0           # deg: swing that confirms a hip maximum
+
+    # Output map (docs/MODEL.md, "The harmonic output map"; docs/NODE.md).  harmonic: each
+    # joint a Fourier series [c0, a1, b1, ..., aK, bK] (deg) of its leg oscillator's phase,
+    # read from the state; these are the population default (Schwartz et al. 2008) at
+    # 0.9 Hz, following cadence.  paper: Eqs. 21-27 with d11, d22, p1, p3, theta and trims.
+    output_map: harmonic
+    harmonic.right_hip: [18.3125, 17.9138, 9.9819, 0.951, -3.285, -1.4138, -0.7458, 0.1072, 0.0579, 0.3069, -0.2005, 0.0694, -0.0672]
+    harmonic.left_hip: [18.3125, 17.9138, 9.9819, 0.951, -3.285, -1.4138, -0.7458, 0.1072, 0.0579, 0.3069, -0.2005, 0.0694, -0.0672]
+    harmonic.right_knee: [22.3648, 9.88, -15.9666, -9.5441, -11.4429, -3.7303, -2.3287, 0.3964, -0.8508, 0.6561, -0.5997, 0.1077, -0.2028]
+    harmonic.left_knee: [22.3648, 9.88, -15.9666, -9.5441, -11.4429, -3.7303, -2.3287, 0.3964, -0.8508, 0.6561, -0.5997, 0.1077, -0.2028]
+    harmonic.cadence: 0.9          # Hz: where the coefficients hold
+    harmonic.follow_cadence: 1.0   # share of the population's change with speed (0..1)

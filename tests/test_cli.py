@@ -62,16 +62,45 @@ def test_params_file_and_set_follow_the_node_names(tmp_path):
     params.write_text(yaml.safe_dump({'cocpg': {'ros__parameters': {
         'omega': 1.5, 'p1': 0.0, 'rate_hz': 1000}}}))
     out = tmp_path / 'g.csv'
+    # p1 is a parameter of the paper's map (the harmonic map's offsets are its c0).
     r = cocpg('simulate', '--duration', '6', '--params-file', str(params), '--set', 'p1=10',
-              '-o', str(out))
+              '--output-map', 'paper', '-o', str(out))
     assert r.returncode == 0, r.stderr
     _, data = read_csv(out)
     assert abs(analysis.stride_frequency(data[:, 0], data[:, 1]) - 1.5) < 0.01
     ref = cocpg('simulate', '--duration', '6', '--set', 'omega=1.5', '--set', 'p1=0',
-                '-o', str(tmp_path / 'r.csv'))
+                '--output-map', 'paper', '-o', str(tmp_path / 'r.csv'))
     assert ref.returncode == 0
     _, base = read_csv(tmp_path / 'r.csv')
     np.testing.assert_allclose(data[:, 1] - base[:, 1], 10.0, atol=1e-5)
+
+
+def test_simulate_uses_the_harmonic_map_and_its_params(tmp_path):
+    from cocpg_core.map_params import MapConfig
+    from cocpg_core.output_map import curve
+    out = tmp_path / 'h.csv'
+    r = cocpg('simulate', '--duration', '4', '--set', 'omega=1.1', '-o', str(out))
+    assert r.returncode == 0, r.stderr
+    _, data = read_csv(out)
+    want = curve(MapConfig().at(1.1)[2], np.arange(500) / 500)  # the default's knee at 1.1 Hz
+    late = data[:, 0] > 1.0
+    assert abs(data[late, 3].max() - want.max()) < 0.3
+    assert abs(data[late, 3].min() - want.min()) < 0.3
+    # Coefficients from a params file; cadence following switched off by --set.
+    coef = [10.0, 20.0, 0.0]
+    params = tmp_path / 'h.yaml'
+    params.write_text(yaml.safe_dump({'cocpg': {'ros__parameters': {
+        'omega': 1.1, 'harmonic.right_hip': coef, 'harmonic.left_hip': coef}}}))
+    r = cocpg('simulate', '--duration', '4', '--params-file', str(params), '--set',
+              'harmonic.follow_cadence=0', '-o', str(out))
+    assert r.returncode == 0, r.stderr
+    _, data = read_csv(out)
+    assert abs(data[late, 1].max() - 30.0) < 0.1 and abs(data[late, 1].min() + 10.0) < 0.1
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(yaml.safe_dump({'cocpg': {'ros__parameters': {
+        'harmonic.right_knee': [1.0, 2.0]}}}))
+    r = cocpg('simulate', '--params-file', str(bad), '-o', str(out))
+    assert r.returncode == 2 and 'harmonic.right_knee has 2 values' in r.stderr
 
 
 @pytest.mark.parametrize('args, words', [

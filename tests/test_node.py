@@ -102,7 +102,10 @@ def test_live_parameter_change_follows_without_jump(node, name, value):
     probe, client = node['probe'], node['client']
     before = probe.get_params(client, name)[0]
     t_set = time.monotonic()
-    res = probe.set_params(client, **{name: value})
+    # d11 and p1 shape the paper's output map (the harmonic one, the default, has its own
+    # coefficients): switch to it for these two, together with the change.
+    extra = {} if name == 'omega' else {'output_map': 'paper'}
+    res = probe.set_params(client, atomically=True, **{name: value}, **extra)
     assert res[0].successful, res[0].reason
     time.sleep(6.0)
     samples = _since(node, t_set)
@@ -121,7 +124,8 @@ def test_live_parameter_change_follows_without_jump(node, name, value):
         late = stamps >= stamps[0] + 2.0 / 0.9
         mid = 0.5 * (np.degrees(hip[late]).max() + np.degrees(hip[late]).min())
         assert abs(mid - 9.0 - (value - 6.1)) < 0.5
-    assert probe.set_params(client, **{name: before})[0].successful
+    restore = {'output_map': 'harmonic'} if extra else {}
+    assert probe.set_params(client, atomically=True, **{name: before}, **restore)[0].successful
     time.sleep(2.0)
 
 

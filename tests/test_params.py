@@ -105,5 +105,10 @@ def test_node_parameters_in_the_params_file_are_the_nodes():
     from cocpg_ros.sync_wiring import SyncWiring
     assert SyncWiring.NAMES <= NODE_ONLY_PARAMETERS  # the sync's, declared in sync_wiring.py
     src = open(os.path.join(ROOT, 'cocpg_ros', 'cocpg_node.py')).read()
-    for name in NODE_ONLY_PARAMETERS - {'use_sim_time'} - SyncWiring.NAMES:
+    from cocpg_core.map_params import COEFFICIENT_NAMES
+    from cocpg_ros.cocpg_node import MAP_NAMES
+    assert MAP_NAMES <= NODE_ONLY_PARAMETERS  # the output map's (issue 11's block)
+    for name in NODE_ONLY_PARAMETERS - {'use_sim_time'} - SyncWiring.NAMES - set(
+            COEFFICIENT_NAMES):
         assert f"'{name}'" in src, name
+    assert set(COEFFICIENT_NAMES) <= MAP_NAMES
