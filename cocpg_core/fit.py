@@ -634,3 +634,20 @@ def fit_harmonic(t, angles, left_lag: float = 0.5, harmonics: Optional[int] = No
                        target=samples.mean(axis=0), in_sample=in_sample, held_out=held_out,
                        held_out_halves=held_halves, warnings=warnings,
                        seconds=time.perf_counter() - t0)
+
+
+def harmonic_model(config, params: CocpgParams) -> HarmonicFit:
+    """
+    Return the harmonic map of ``config`` at ``params.omega`` as a model to evaluate.
+
+    On the cycle (its steady gait): the curves in force at omega, the left leg
+    ``left_lag`` of the shape's locked cycle behind.  No errors: nothing was fitted.
+    """
+    empty = {j: {'rms': float('nan'), 'max_abs': float('nan')}
+             for j in ('right_hip', 'left_hip', 'right_knee', 'left_knee')}
+    coef = config.at(params.omega)
+    return HarmonicFit(coefficients=tuple(tuple(c) for c in coef), omega=params.omega,
+                       left_lag=locked_cycle(params).left_lag,
+                       harmonics=(max(len(c) for c in coef) - 1) // 2, strides=0,
+                       target=np.zeros((0, 4)), in_sample=empty, held_out=empty,
+                       held_out_halves=empty, warnings=[])

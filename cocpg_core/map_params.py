@@ -181,3 +181,22 @@ def check_within_limits(config: MapConfig, lower_deg: Sequence[float],
             raise ValueError(f'{COEFFICIENT_NAMES[j]}: the curve reaches {hi:.2f} deg (at omega '
                              f'{w_hi:.3g} Hz), above the upper position limit of {JOINTS[j]} '
                              f'({upper_deg[j]:.2f} deg)')
+
+
+def largest_follow(config: MapConfig, lower_deg: Sequence[float],
+                   upper_deg: Sequence[float], step: float = 0.05) -> Optional[float]:
+    """
+    Return the largest follow_cadence whose curves stay within the limits at every omega.
+
+    A multiple of ``step``, at most the config's; None if even 0 leaves the limits.
+    """
+    f = config.follow_cadence
+    while f >= -1e-12:
+        cfg = MapConfig(kind='harmonic', coefficients=config.coefficients,
+                        cadence=config.cadence, follow_cadence=max(f, 0.0))
+        try:
+            check_within_limits(cfg, lower_deg, upper_deg)
+            return max(f, 0.0)
+        except ValueError:
+            f = round(f - step, 10)
+    return None

@@ -186,13 +186,29 @@ def harmonic_angles(x1: float, x2: float, x3: float, x4: float, table: PolarTabl
     ``coefficients``: four ``[c0, a1, b1, ...]`` lists in the joints' order; the right joints
     use the phase and radius of (x1, x2), the left ones those of (x3, x4).
     """
-    ph_r, rho_r = table.phase_rho(x1, x2)
-    ph_l, rho_l = table.phase_rho(x3, x4)
-    cr, sr = math.cos(TWO_PI * ph_r), math.sin(TWO_PI * ph_r)
-    cl, sl = math.cos(TWO_PI * ph_l), math.sin(TWO_PI * ph_l)
     rh, lh, rk, lk = coefficients
-    return (rh[0] + rho_r * series(rh, cr, sr), lh[0] + rho_l * series(lh, cl, sl),
-            rk[0] + rho_r * series(rk, cr, sr), lk[0] + rho_l * series(lk, cl, sl))
+    hip_r, knee_r = _leg(table, x1, x2, rh, rk)
+    hip_l, knee_l = _leg(table, x3, x4, lh, lk)
+    return hip_r, hip_l, knee_r, knee_l
+
+
+def _leg(table: PolarTable, x: float, y: float, hip, knee) -> Tuple[float, float]:
+    """Return (hip, knee) of one leg: the harmonics of its phase computed once for both."""
+    ph, rho = table.phase_rho(x, y)
+    c1, s1 = math.cos(TWO_PI * ph), math.sin(TWO_PI * ph)
+    ck, sk = c1, s1
+    h = k = 0.0
+    nh, nk = len(hip), len(knee)
+    i = 1
+    n = nh if nh > nk else nk
+    while i < n:
+        if i < nh:
+            h += hip[i] * ck + hip[i + 1] * sk
+        if i < nk:
+            k += knee[i] * ck + knee[i + 1] * sk
+        i += 2
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+    return hip[0] + rho * h, knee[0] + rho * k
 
 
 def basis(phase, harmonics: int) -> np.ndarray:

@@ -6,6 +6,7 @@ Errors in the arguments print one line on stderr and exit with status 2.
 
 import argparse
 import csv
+import math
 import os
 import re
 import sys
@@ -257,7 +258,8 @@ def _evaluate(args) -> int:
 def _fit(args) -> int:
     from cocpg_core.cycle import locked_cycle
     from cocpg_core.fit import fit_cocpg, fit_harmonic
-    from cocpg_core.map_params import COEFFICIENT_NAMES
+    from cocpg_core.limits import DEFAULT_LIMITS
+    from cocpg_core.map_params import COEFFICIENT_NAMES, largest_follow
     from cocpg_ros import evaluation
     from cocpg_ros.gait_io import GaitDataError
     if os.path.exists(args.output) and not args.force:
@@ -293,7 +295,21 @@ def _fit(args) -> int:
     for name, coef in zip(COEFFICIENT_NAMES, harmonic.coefficients):
         extra[name] = (list(coef), "deg: [c0, a1, b1, ...] over its own leg's phase")
     extra['harmonic.cadence'] = (harmonic.omega, 'Hz: the stride frequency of the fit')
-    extra['harmonic.follow_cadence'] = (1.0, "share of the population's change with speed")
+    # The node refuses a curve that leaves its position limits at any omega: with the
+    # default limits, follow cadence only as far as the curves stay inside them.
+    lo = [math.degrees(v) for v in DEFAULT_LIMITS.lower]
+    hi = [math.degrees(v) for v in DEFAULT_LIMITS.upper]
+    follow = largest_follow(harmonic.map_config(), lo, hi)
+    map_notes = []
+    if follow is None:
+        follow = 0.0
+        map_notes.append('the fitted curves leave the default position_limits (they go beyond '
+                         "the wearer's recorded range there?): the node refuses them unless "
+                         'position_limits are widened')
+    elif follow < 1.0:
+        map_notes.append(f'harmonic.follow_cadence set to {follow:g}: with 1 the curves would '
+                         'leave the default position_limits at some cadence')
+    extra['harmonic.follow_cadence'] = (follow, "share of the population's change with speed")
     extra['sync.phase_offset'] = (0.0, "strides: the fit's phase at the wearer's hip maximum "
                                   f'(with output_map: paper use {paper_offset:.4f})')
     evaluation.write_params_file(model.params, args.output, comment, extra=extra)
@@ -325,7 +341,7 @@ def _fit(args) -> int:
         print(f'{tag:22s}' + ''.join(f'{errs[j][stat]:12.2f}' for j in JOINTS))
     print('(in-sample: fitted on the even strides, checked on them; held-out: checked on the '
           'odd strides; 2nd half: fitted on the first half, checked on the second)')
-    for w in harmonic.warnings:
+    for w in harmonic.warnings + map_notes:
         print(f'warning: {w}', file=sys.stderr)
     fs_m, fs_r = quality['measured']['forward_share'], quality['reference']['forward_share']
     print(f'forward share (right hip): measured {100 * fs_m["right_hip"]:.1f} %, fitted '

@@ -2,9 +2,11 @@
 ``cocpg evaluate`` and ``cocpg fit``: the generator against a wearer's recorded gait.
 
 evaluate: the reference (recorded on ``--reference``, or, if the bag has none, the COCPG
-fitted to the measured gait or loaded from ``--params-file``) and the Rayleigh baseline
-(fitted by the same procedure) against the measured stream, with the metrics of
-:mod:`cocpg_core.evaluate`.  fit: :func:`cocpg_core.fit.fit_cocpg` and a ROS params file.
+with the paper's output map fitted to the measured gait or loaded from ``--params-file``),
+the COCPG with the harmonic output map (fitted per leg, or the params file's) and the
+Rayleigh baseline (fitted by the same procedure as the COCPG) against the measured stream,
+with the metrics of :mod:`cocpg_core.evaluate`.  fit: :func:`cocpg_core.fit.fit_cocpg` and a
+ROS params file.
 """
 
 import datetime
@@ -15,7 +17,9 @@ from typing import Dict, Optional
 
 from cocpg_core import evaluate as ev
 from cocpg_core.compare import JOINTS, stride_starts
-from cocpg_core.fit import fit_cocpg, fit_rayleigh, FitResult, from_params
+from cocpg_core.cycle import locked_cycle
+from cocpg_core.fit import (fit_cocpg, fit_harmonic, fit_rayleigh, FitResult, from_params,
+                            harmonic_model)
 from cocpg_core.params import CocpgParams, PARAM_SPECS
 from cocpg_ros import gait_io
 import numpy as np
@@ -49,9 +53,14 @@ def _model_stream(model: FitResult, t, meas):
 
 def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
                  measured_topic: str = MEASURED_TOPIC, params_file: Optional[str] = None,
-                 baseline: bool = True, progress=_progress) -> Dict[str, object]:
+                 baseline: bool = True, progress=_progress,
+                 harmonic: bool = True) -> Dict[str, object]:
     """
     Evaluate the streams of ``bag``; return ``{'models': {name: result}, ...}``.
+
+    Models: ``COCPG`` (the recorded reference, or the paper's map fitted or from the params
+    file), ``harmonic`` (with ``harmonic``: the harmonic map fitted per leg, or the params
+    file's) and ``ROCPG`` (with ``baseline``).
 
     Each model's result is :func:`cocpg_core.evaluate.evaluate` of it against the measured
     stream, plus ``source`` (how the stream was obtained) and its parameters.
@@ -65,17 +74,31 @@ def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
     if ref is not None:
         streams['COCPG'] = (ref[0], ref[1], f'recorded on {reference_topic}', None)
     elif params_file:
-        from cocpg_ros.params_file import load_model_parameters
+        from cocpg_ros.params_file import load_map_config, load_model_parameters
         params = CocpgParams(**load_model_parameters(params_file))
         model = from_params(params)
-        streams['COCPG'] = (t, _model_stream(model, t, meas), f'params file {params_file}',
-                            params.as_dict())
+        streams['COCPG'] = (t, _model_stream(model, t, meas),
+                            f"params file {params_file}, the paper's map", params.as_dict())
+        if harmonic:
+            cfg = load_map_config(params_file)
+            h = harmonic_model(cfg, params)
+            streams['harmonic'] = (t, _model_stream(h, t, meas),
+                                   f'params file {params_file}, its harmonic map',
+                                   _harmonic_params(h))
     else:
         progress(f'{bag}: no {reference_topic}; fitting the COCPG to {measured_topic}')
         model = fit_cocpg(t, meas, progress=progress)
         streams['COCPG'] = (t, _model_stream(model, t, meas),
-                            f'fitted to {measured_topic} ({model.seconds:.1f} s)',
-                            model.params.as_dict())
+                            f"the paper's map fitted to {measured_topic} "
+                            f'({model.seconds:.1f} s)', model.params.as_dict())
+    if harmonic and 'harmonic' not in streams:
+        # The left leg's lag on the locked cycle of the fitted shape (0.5 to 1e-4 for every
+        # shape in the ranges, so 0.5 where the shape is the recorded node's).
+        lag = 0.5 if ref is not None else locked_cycle(model.params).left_lag
+        h = fit_harmonic(t, meas, left_lag=lag)
+        streams['harmonic'] = (t, _model_stream(h, t, meas),
+                               f'harmonic map fitted per leg to {measured_topic}',
+                               _harmonic_params(h))
     if baseline:
         progress('fitting the Rayleigh baseline (ROCPG) by the same procedure')
         ray = fit_rayleigh(t, meas, progress=progress)
@@ -93,6 +116,11 @@ def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
     out['measured'] = res['measured']  # the same for every model: computed by evaluate
     out['t_measured'], out['measured_angles'] = t, meas
     return out
+
+
+def _harmonic_params(h) -> Dict[str, object]:
+    return {'coefficients': [list(c) for c in h.coefficients], 'omega': h.omega,
+            'left_lag': h.left_lag}
 
 
 def format_table(result) -> str:
@@ -156,7 +184,8 @@ def plot_evaluation(result, path: str) -> None:
     f = result['measured']['stride_frequency_hz']
     t0 = float(stride_starts(t_m, meas)[0])
     window = (t_m >= t0) & (t_m <= t0 + 4.0 / f)
-    colors = {'measured': 'k', 'COCPG': 'tab:blue', 'ROCPG': 'tab:orange'}
+    colors = {'measured': 'k', 'COCPG': 'tab:blue', 'ROCPG': 'tab:orange',
+              'harmonic': 'tab:green'}
     for row, (j, joint) in enumerate(((0, 'right hip'), (2, 'right knee'))):
         ax = axes[row, 0]
         period = 1.0 / f
@@ -194,7 +223,9 @@ def plot_evaluation(result, path: str) -> None:
         ax.set_ylabel(f'{joint} error (deg)')
         ax.set_title(f'{joint}: modelling error')
         ax.legend()
-    fig.suptitle(f'{result["bag"]}: COCPG and Rayleigh CPG against the measured gait')
+    names = ', '.join(result['models'])
+    fig.suptitle(f"{result['bag']}: {names} against the measured gait (COCPG: the paper's "
+                 'map; harmonic: the harmonic map)')
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -224,7 +224,8 @@ def section4(out: str, bags: Sequence[str]) -> List[Dict[str, object]]:
         name = os.path.basename(os.path.normpath(bag))
         _progress(f'Section 4 on {bag} ...')
         try:
-            result = evaluation.run_evaluate(bag, progress=lambda m: None)
+            # The paper's Section 4: the paper's output map against the Rayleigh CPG.
+            result = evaluation.run_evaluate(bag, progress=lambda m: None, harmonic=False)
         except (GaitDataError, ValueError) as e:
             rows.append({'bag': bag, 'error': str(e)})
             continue
