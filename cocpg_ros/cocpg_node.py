@@ -27,6 +27,7 @@ import threading
 from typing import List
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
+from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import JOINTS, Limits, Reference
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
@@ -45,6 +46,30 @@ from std_srvs.srv import SetBool, Trigger
 
 WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thread
 DEG = math.pi / 180.0
+
+
+# The output map's parameters (issue 11) are rows of the table (group 'map'): all live;
+# coefficients, cadence and follow_cadence ramp in over transition_time, a switch of
+# output_map cross-fades the two maps' outputs; a change is refused with the reason when a
+# coefficient array is malformed or its curve (at any omega) leaves position_limits; a later
+# narrowing of position_limits is not refused on account of the curve (the limiter acts and
+# diagnostics report it).
+MAP_NAMES = names(group='map')
+
+
+def _map_config(value, changes: dict, limits) -> MapConfig:
+    """Validate the map parameters; check the curve against the limits if the map changes."""
+    try:
+        cfg = MapConfig(kind=value('output_map'),
+                        coefficients=tuple(value(n) for n in COEFFICIENT_NAMES),
+                        cadence=float(value('harmonic.cadence')),
+                        follow_cadence=float(value('harmonic.follow_cadence')))
+        if not changes or MAP_NAMES & set(changes):
+            check_within_limits(cfg, [v / DEG for v in limits.lower],
+                                [v / DEG for v in limits.upper])
+    except (TypeError, ValueError) as e:
+        raise ConfigError(str(e)) from None
+    return cfg
 
 
 class ConfigError(ValueError):
@@ -76,7 +101,8 @@ class CocpgNode(Node):
         self._lock = threading.Lock()
         self._ref = Reference(cfg['params'], self.rate_hz, cfg['transition_time'],
                               cfg['limits'], cfg['standing_pose'],
-                              enabled=bool(self.get_parameter('start_enabled').value))
+                              enabled=bool(self.get_parameter('start_enabled').value),
+                              output_map=cfg['output_map'])
         self._perturbation = cfg['perturbation']
         self._pending = None
         self._sync = SyncWiring(self, self._lock, self._ref, cfg['sync'])
@@ -179,7 +205,8 @@ class CocpgNode(Node):
             raise ConfigError(str(e)) from None
         return {'params': params, 'limits': limits, 'transition_time':
                 float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
-                'perturbation': arrays['perturbation'], 'sync': sync}
+                'perturbation': arrays['perturbation'], 'sync': sync,
+                'output_map': _map_config(value, changes, limits)}
 
     def joint_names_param(self) -> List[str]:
         """Return the (read-only) joint names."""
@@ -240,6 +267,7 @@ class CocpgNode(Node):
             self._ref.standing_pose = tuple(cfg['standing_pose'])
             self._ref.set_transition_time(cfg['transition_time'])
             self._ref.set_params(cfg['params'])
+            self._ref.set_output_map(cfg['output_map'])
             self._perturbation = cfg['perturbation']
         self._sync.apply(cfg['sync'])
         self.get_logger().info('parameters changed: ' + ', '.join(

@@ -19,6 +19,9 @@ from typing import Callable, Dict, Optional, Sequence, Tuple
 
 from cocpg_core.limits import (ACCELERATION_RANGE, DEFAULT_LIMITS, JOINTS, POSITION_RANGE,
                                VELOCITY_RANGE)
+from cocpg_core.map_params import (CADENCE_RANGE, check_coefficients, COEFFICIENT_NAMES,
+                                   DEFAULT_CADENCE, default_coefficients, FOLLOW_RANGE,
+                                   OUTPUT_MAPS)
 from cocpg_core.params import PARAM_SPECS
 from cocpg_core.reference import DEFAULT_STANDING_POSE
 from cocpg_core.sync import SYNC_SPECS
@@ -106,6 +109,29 @@ def _sync_rows():
                         s.high, group='sync')
 
 
+def _map_rows():
+    yield NodeParam('output_map', 'string', 'harmonic',
+                    "output map: harmonic (each joint a Fourier series of its leg oscillator's "
+                    'phase, read from the state; docs/MODEL.md) or paper (Eqs. 21-27 with d11, '
+                    'd22, p1, p3, theta and the per-leg trims); ' + ' or '.join(OUTPUT_MAPS),
+                    group='map')
+    for name, coef in zip(COEFFICIENT_NAMES, default_coefficients()):
+        yield NodeParam(name, 'double_array', list(coef),
+                        f'harmonic map of {name.split(".")[1].replace("_", " ")}: [c0, a1, b1, '
+                        '..., aK, bK], angle = c0 + sum a_k cos(2 pi k phi) + b_k sin(2 pi k '
+                        "phi) over its own leg's phase phi (0 = that hip oscillator's "
+                        'maximum); holds at harmonic.cadence', 'deg',
+                        layout='an odd number of values, 3 to 21, each in [-180, 180]',
+                        group='map', check=check_coefficients)
+    yield NodeParam('harmonic.cadence', 'double', DEFAULT_CADENCE,
+                    'stride frequency at which the harmonic coefficients hold (cocpg fit: the '
+                    "wearer's)", 'Hz', *CADENCE_RANGE, group='map')
+    yield NodeParam('harmonic.follow_cadence', 'double', 1.0,
+                    "share of the population's change of shape with speed (Schwartz et al. "
+                    '2008) added as omega moves away from harmonic.cadence (0: the curves stay '
+                    'as given)', '1', *FOLLOW_RANGE, group='map')
+
+
 _LIMIT_PAIRS = [v for pair in zip(DEFAULT_LIMITS.lower, DEFAULT_LIMITS.upper) for v in pair]
 
 NODE_PARAMS: Tuple[NodeParam, ...] = tuple(_model_rows()) + (
@@ -143,7 +169,7 @@ NODE_PARAMS: Tuple[NodeParam, ...] = tuple(_model_rows()) + (
     NodeParam('start_enabled', 'bool', True,
               'start walking (blending in from the standing pose) instead of standing',
               read_only=True),
-) + tuple(_sync_rows())
+) + tuple(_sync_rows()) + tuple(_map_rows())
 
 PARAMS: Dict[str, NodeParam] = {p.name: p for p in NODE_PARAMS}
 # Parameters rclpy declares on every node (Jazzy); the tools accept them in a params file.

@@ -7,6 +7,7 @@ it with PyYAML so that they need no ROS installation.
 
 from typing import Dict
 
+from cocpg_core.map_params import COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import SPECS
 from cocpg_ros.node_params import check_value, names, NODE_NAME, ROS_PARAMETERS
 import yaml
@@ -46,6 +47,60 @@ def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, fl
         parameter name or a bad value.
 
     """
+    merged = _node_section(path, node_name)
+    out = {}
+    for name, value in merged.items():
+        if name in SPECS:
+            spec = SPECS[name]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    spec.low <= float(value) <= spec.high):
+                raise ParamsFileError(
+                    f'{path}: parameter {name} = {value!r} is invalid: allowed '
+                    f'[{spec.low:g}, {spec.high:g}] {spec.unit}')
+            out[name] = float(value)
+        elif name in ROS_PARAMETERS:
+            continue
+        elif name in NODE_ONLY_PARAMETERS:
+            try:
+                check_value(name, value)
+            except ValueError as e:
+                raise ParamsFileError(f'{path}: {e}') from None
+        else:
+            raise ParamsFileError(f'{path}: unknown parameter {name!r} for node {node_name!r}')
+    return out
+
+
+def load_map_config(path: str, node_name: str = NODE_NAME) -> MapConfig:
+    """
+    Return the output map the params file at ``path`` sets (defaults for what it leaves out).
+
+    ``output_map``, ``harmonic.right_hip`` ... ``harmonic.left_knee``, ``harmonic.cadence``
+    and ``harmonic.follow_cadence``; ParamsFileError names a bad one.
+    """
+    merged = _node_section(path, node_name)
+    kwargs = {}
+    if 'output_map' in merged:
+        kwargs['kind'] = merged['output_map']
+    if any(n in merged for n in COEFFICIENT_NAMES):
+        defaults = MapConfig().coefficients
+        kwargs['coefficients'] = tuple(merged.get(n, d) for n, d in
+                                       zip(COEFFICIENT_NAMES, defaults))
+        for n in COEFFICIENT_NAMES:
+            if n in merged and not isinstance(merged[n], list):
+                raise ParamsFileError(f'{path}: {n} must be a list of numbers, got '
+                                      f'{merged[n]!r}')
+    for key, name in (('cadence', 'harmonic.cadence'),
+                      ('follow_cadence', 'harmonic.follow_cadence')):
+        if name in merged:
+            kwargs[key] = merged[name]
+    try:
+        return MapConfig(**kwargs)
+    except ValueError as e:
+        raise ParamsFileError(f'{path}: {e}') from None
+
+
+def _node_section(path: str, node_name: str) -> Dict[str, object]:
+    """Return the flattened parameters of ``node_name`` in the params file at ``path``."""
     try:
         with open(path, encoding='utf-8') as f:
             doc = yaml.safe_load(f)
@@ -69,23 +124,4 @@ def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, fl
     if not found:
         raise ParamsFileError(f'{path}: no section for node {node_name!r} '
                               f'(top-level keys: {", ".join(map(str, doc))})')
-    out = {}
-    for name, value in merged.items():
-        if name in SPECS:
-            spec = SPECS[name]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    spec.low <= float(value) <= spec.high):
-                raise ParamsFileError(
-                    f'{path}: parameter {name} = {value!r} is invalid: allowed '
-                    f'[{spec.low:g}, {spec.high:g}] {spec.unit}')
-            out[name] = float(value)
-        elif name in ROS_PARAMETERS:
-            continue
-        elif name in NODE_ONLY_PARAMETERS:
-            try:
-                check_value(name, value)
-            except ValueError as e:
-                raise ParamsFileError(f'{path}: {e}') from None
-        else:
-            raise ParamsFileError(f'{path}: unknown parameter {name!r} for node {node_name!r}')
-    return out
+    return merged

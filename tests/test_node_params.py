@@ -76,11 +76,13 @@ def _node_md_rows():
     table = text[text.index("The node's own:"):text.index('`ros2 param set` rules')]
     rows = {}
     for line in table.splitlines():
-        m = re.match(r'\| `([^`]+)`(?:, `([^`]+)`)? \| ([^|]+) \|', line)
+        m = re.match(r'\| ((?:`[^`]+`(?:, )?)+) \| ([^|]+) \|', line)
         if m:
-            for name, default in zip(m.group(1, 2), m.group(3).split(',')):
-                if name:
-                    rows[name] = default.strip()
+            names = re.findall(r'`([^`]+)`', m.group(1))
+            defaults = [d.strip() for d in m.group(2).split(',')]
+            if len(defaults) != len(names):  # one default for all (an array's, in words)
+                defaults = [m.group(2).strip()] * len(names)
+            rows.update(zip(names, defaults))
     return text, rows
 
 
@@ -91,9 +93,10 @@ def test_docs_node_md_lists_exactly_the_node_parameters_with_their_defaults():
         shown = rows[p.name]
         if p.kind in ('double', 'integer'):
             assert float(shown) == pytest.approx(p.default), p.name
-        elif p.kind in ('bool', 'string'):
-            assert shown.strip('`') == str(p.default).lower() if p.kind == 'bool' else \
-                shown.strip('`') == p.default, p.name
+        elif p.kind == 'bool':
+            assert shown == str(p.default).lower(), p.name
+        elif p.kind == 'string':
+            assert shown.strip('`') == p.default, p.name
     for s in PARAM_SPECS:  # the model's are listed in one sentence, defined in MODEL.md
         assert f'`{s.name}`' in text, s.name
 
