@@ -4,7 +4,7 @@ Metrics of a reference stream against a measured one: errors, time ratio, phase,
 Two alignments, because they answer two questions (both are reported):
 
 - ``per_stride``: the measured stream is cut into strides at the right hip's maximum
-  flexion (:func:`cocpg_core.compare.strides`: pauses, outlier strides and strides over a
+  flexion (:func:`cocpg_core.strides.strides`: pauses, outlier strides and strides over a
   sampling gap are left out); for each stride, the reference is shifted in time by the lag
   that best matches that stride's hips (searched within half a stride either way) and the
   samples of the stride are compared.  One lag per stride: this is the error of the shape of
@@ -15,7 +15,7 @@ Two alignments, because they answer two questions (both are reported):
   frequency that differs from the wearer's cadence drifts out of phase and pays for it here.
 
 Samples of the reference are interpolated linearly; a reference sample interval longer than
-:func:`cocpg_core.compare.gap_threshold` is a gap, and measured samples that would need it
+:func:`cocpg_core.strides.gap_threshold` is a gap, and measured samples that would need it
 are left out (and counted).  Errors are in degrees, per joint: RMS and maximum absolute.
 ``mean_stride`` holds the two streams' mean strides over phase (each cut at its own right
 hip maxima), for plots.
@@ -47,7 +47,7 @@ def stream_stats(t, angles, st: Optional[Strides] = None) -> Dict[str, object]:
     Return stride frequency (Hz), hip time ratios, left/right phase and stride count.
 
     The stride frequency is one over the median stride kept by
-    :func:`cocpg_core.compare.strides` (so a pause does not lower it).
+    :func:`cocpg_core.strides.strides` (so a pause does not lower it).
     """
     t = np.asarray(t, float)
     angles = np.asarray(angles, float)

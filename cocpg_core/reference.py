@@ -32,6 +32,7 @@ from .limits import (ACCELERATION_RANGE, braking_speed, DEFAULT_LIMITS, JOINTS, 
                      Limiter, Limits, POSITION_RANGE, VELOCITY_RANGE)
 from .map_params import effective, MapConfig
 from .output_map import harmonic_angles, paper_angles, polar_table
+from .output_map import KNEE_GAIN, KNEE_HIP_MIX  # noqa: F401,I100 (re-exported, as before)
 from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
 
 MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta') + GAIN_NAMES + OFFSET_NAMES

@@ -19,6 +19,7 @@ import numpy as np
 
 from .params import CocpgParams
 from .reference import Reference
+from .strides import parabola_top
 from .sync import PhaseHistory, PhaseSync, STATES, SyncConfig, wrap
 
 LOCK_TOLERANCE = 0.05  # strides: |phase error| within which a stride counts as locked
@@ -185,12 +186,8 @@ def hip_peaks(t, hip, hysteresis_deg: float = 4.0) -> np.ndarray:
                 while j1 < len(hip) - 1 and hip[j1 + 1] >= ext - 0.5 * h:
                     j1 += 1
                 tc = t[i_ext]
-                if j1 - j0 >= 4:
-                    a, b, _ = np.polyfit(t[j0:j1 + 1] - tc, hip[j0:j1 + 1], 2)
-                    u = -b / (2 * a) if a < 0 else 0.0
-                    out.append(tc + min(max(u, t[j0] - tc), t[j1] - tc))
-                else:
-                    out.append(tc)
+                top = parabola_top(t[j0:j1 + 1], hip[j0:j1 + 1], tc) if j1 - j0 >= 4 else None
+                out.append(tc if top is None else top)
                 rising, ext = False, v
     return np.array(out)
 

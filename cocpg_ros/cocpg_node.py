@@ -29,9 +29,11 @@ from typing import List
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
 from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
-from cocpg_core.reference import JOINTS, Limits, Reference
+from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
+                                  Limits, Reference)
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
-from cocpg_ros.node_params import check_array, names, NODE_NAME, NODE_PARAMS
+from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
+                                   NODE_PARAMS, ordered, PARAMS)
 from cocpg_ros.ros_params import declare_table
 from cocpg_ros.sync_wiring import SyncWiring
 from cocpg_ros.worker import init_worker
@@ -45,6 +47,9 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thread
+# Kept for code that imported them from here (the table is cocpg_ros/node_params.py).
+DOUBLE_ARRAYS = {n: (PARAMS[n].text, PARAMS[n].default) for n in ordered('double_array')
+                 if PARAMS[n].group == 'node'}
 DEG = math.pi / 180.0
 
 
@@ -179,7 +184,8 @@ class CocpgNode(Node):
         except ValueError as e:
             raise ConfigError(str(e)) from None
         try:
-            arrays = {name: check_array(name, value(name)) for name in self._array_names}
+            arrays = {name: check_array(name, value(name))
+                      for name in ordered('double_array')}
         except ValueError as e:
             raise ConfigError(str(e)) from None
         pl = arrays['position_limits']

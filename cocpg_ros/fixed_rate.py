@@ -119,9 +119,11 @@ class FixedRateLoop:
         self.errors = 0
         self.running = False
         self._thread: Optional[threading.Thread] = None
+        self._health_window = (time.monotonic(), 0)  # (time, samples) at the last health()
 
     def start(self) -> None:
         """Start the thread."""
+        self._health_window = (time.monotonic(), self.samples)
         self.running = True
         self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
         self._thread.start()
@@ -154,7 +156,7 @@ class FixedRateLoop:
         /diagnostics; call it from one place (the diagnostics timer).
         """
         now = time.monotonic()
-        t_prev, n_prev = getattr(self, '_health_window', (now, 0))
+        t_prev, n_prev = self._health_window
         n = self.samples
         self._health_window = (now, n)
         rate = (n - n_prev) / max(now - t_prev, 1e-9)

@@ -95,7 +95,7 @@ def _model_rows():
 
 def _sync_rows():
     yield NodeParam('sync.enabled', 'bool', False,
-                    'lock omega and the phase to the measured gait on /daq/joint_states',
+                    'lock omega and the phase to the measured gait on /daq/joint_states (live)',
                     group='sync')
     yield NodeParam('sync.joint', 'string', 'right_hip',
                     'the measured hip that anchors the sync: the right or the left hip, by its '
@@ -178,8 +178,13 @@ ROS_PARAMETERS = frozenset({'use_sim_time', 'start_type_description_service'})
 
 def names(kind: Optional[str] = None, group: Optional[str] = None) -> frozenset:
     """Return the names of the parameters of ``kind`` and ``group`` (None: any)."""
-    return frozenset(p.name for p in NODE_PARAMS if (kind is None or p.kind == kind)
-                     and (group is None or p.group == group))
+    return frozenset(ordered(kind, group))
+
+
+def ordered(kind: Optional[str] = None, group: Optional[str] = None) -> Tuple[str, ...]:
+    """Return the same names as :func:`names`, in the table's order."""
+    return tuple(p.name for p in NODE_PARAMS if (kind is None or p.kind == kind)
+                 and (group is None or p.group == group))
 
 
 def check_array(name: str, value: Sequence) -> list:
@@ -196,14 +201,24 @@ def check_array(name: str, value: Sequence) -> list:
         v = [float(x) for x in value]
     except (TypeError, ValueError):
         v = None
-    rng = (f' within [{p.low:g}, {p.high:g}]' if p.low is not None else '')
     unit = f' {p.unit}' if p.unit else ''
-    if v is None or len(v) != p.length or not all(math.isfinite(x) for x in v) or (
-            p.low is not None and not all(p.low <= x <= p.high for x in v)):
-        shown = list(value) if isinstance(value, (list, tuple)) else value
-        raise ValueError(f'{name} needs {p.length} finite numbers{rng}{unit} ({p.layout}), '
-                         f'got {shown}')
+    shown = list(value) if isinstance(value, (list, tuple)) else value
+    if v is None or len(v) != p.length or not all(math.isfinite(x) for x in v):
+        raise ValueError(f'{name} needs {p.length} finite numbers ({p.layout}), got {shown}')
+    if p.low is not None:
+        for i, x in enumerate(v):
+            if not p.low <= x <= p.high:
+                raise ValueError(f'{name}[{i}] ({_element(p, i)}) is {x:g}{unit}; each must '
+                                 f'be within [{p.low:g}, {p.high:g}]{unit}')
     return v
+
+
+def _element(p: NodeParam, i: int) -> str:
+    if p.layout == PER_JOINT:
+        return JOINTS[i]
+    if p.length == 8 and p.name == 'position_limits':
+        return f'{JOINTS[i // 2]} {"lower" if i % 2 == 0 else "upper"}'
+    return f'element {i}'
 
 
 def check_value(name: str, value) -> object:
@@ -219,6 +234,10 @@ def check_value(name: str, value) -> object:
     if p.kind == 'string_array':
         if not isinstance(value, (list, tuple)) or not all(isinstance(x, str) for x in value):
             raise ValueError(f'{name} must be a list of strings, got {value!r}')
+        if p.length is not None and (len(value) != p.length or len(set(value)) != p.length
+                                     or not all(value)):
+            raise ValueError(f'{name} needs {p.length} distinct non-empty names, got '
+                             f'{list(value)}')
         return list(value)
     if p.kind == 'bool':
         if not isinstance(value, bool):
@@ -233,7 +252,9 @@ def check_value(name: str, value) -> object:
         raise ValueError(f'{name} must be {"an integer" if integer else "a number"}, '
                          f'got {value!r}')
     v = int(value) if integer else float(value)
-    if not math.isfinite(v) or (p.low is not None and not p.low <= v <= p.high):
+    if not math.isfinite(v):
+        raise ValueError(f'{name} must be finite, got {value!r}')
+    if p.low is not None and not p.low <= v <= p.high:
         raise ValueError(f'{name} = {value!r} is out of range: allowed [{p.low:g}, '
                          f'{p.high:g}] {p.unit}'.rstrip())
     return v

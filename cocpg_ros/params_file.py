@@ -8,7 +8,7 @@ it with PyYAML so that they need no ROS installation.
 from typing import Dict
 
 from cocpg_core.map_params import COEFFICIENT_NAMES, MapConfig
-from cocpg_core.params import SPECS
+from cocpg_core.params import check_value as check_model_value, SPECS
 from cocpg_ros.node_params import check_value, names, NODE_NAME, ROS_PARAMETERS
 import yaml
 
@@ -51,13 +51,10 @@ def load_model_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, fl
     out = {}
     for name, value in merged.items():
         if name in SPECS:
-            spec = SPECS[name]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    spec.low <= float(value) <= spec.high):
-                raise ParamsFileError(
-                    f'{path}: parameter {name} = {value!r} is invalid: allowed '
-                    f'[{spec.low:g}, {spec.high:g}] {spec.unit}')
-            out[name] = float(value)
+            try:
+                out[name] = check_model_value(name, value)
+            except ValueError as e:
+                raise ParamsFileError(f'{path}: parameter {e}') from None
         elif name in ROS_PARAMETERS:
             continue
         elif name in NODE_ONLY_PARAMETERS:

@@ -17,7 +17,8 @@ from typing import Callable, Dict, List
 
 from cocpg_core.sync import PhaseHistory, PhaseSync, STATES, SYNC_SPECS, SyncConfig
 from cocpg_ros.gait_io import JOINT_TOPIC
-from cocpg_ros.node_params import names
+from cocpg_ros.node_params import names, NODE_PARAMS
+from cocpg_ros.ros_params import declare_table
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -33,6 +34,12 @@ class SyncWiring:
 
     # Declared by the node from its parameter table (cocpg_ros/node_params.py).
     NAMES = names(group='sync')
+    DOUBLE_NAMES = names('double', group='sync')
+
+    @staticmethod
+    def declare(node) -> None:
+        """Declare the ``sync.*`` parameters on ``node`` (the node does it from its table)."""
+        declare_table(node, [p for p in NODE_PARAMS if p.group == 'sync'])
 
     @staticmethod
     def config_from(value: Callable, joint_names: List[str]) -> dict:

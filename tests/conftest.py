@@ -39,11 +39,27 @@ SLOW_TESTS = frozenset({
 })
 
 
+# A module that uses any of these starts processes, listed above or not.
+PROCESS_HINTS = ('import subprocess', 'from ros_helpers import', 'import ros_helpers')
+
+
+def _starts_processes(path: str) -> bool:
+    module = os.path.splitext(os.path.basename(path))[0]
+    if module in PROCESS_MODULES:
+        return True
+    with open(path, encoding='utf-8') as f:
+        text = f.read()
+    return any(h in text for h in PROCESS_HINTS)
+
+
 def pytest_collection_modifyitems(config, items):
     """Mark process tests ``ros`` and the slow core tests ``slow`` (see the docstring)."""
+    seen = {}
     for item in items:
-        module = os.path.splitext(os.path.basename(str(item.fspath)))[0]
-        if module in PROCESS_MODULES:
+        path = str(item.fspath)
+        if path not in seen:
+            seen[path] = _starts_processes(path)
+        if seen[path]:
             item.add_marker(pytest.mark.ros)
         if item.originalname in SLOW_TESTS:
             item.add_marker(pytest.mark.slow)

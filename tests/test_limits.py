@@ -90,5 +90,5 @@ def test_braking_speed_stops_within_the_distance_at_the_acceleration(d, a):
     while v > 0.0:
         covered += v * DT
         v -= a * DT
-    assert covered <= d + 1e-12
-    assert braking_speed(d, a, DT) + a * DT > 0.0
+    # Exactly the distance: the largest such speed, not merely a safe one.
+    assert covered == pytest.approx(d, abs=1e-12)

@@ -93,7 +93,7 @@ def test_diagnostics_report_rate_and_state(node):
     for key in ('achieved_rate_hz', 'tick_lateness_p99_us', 'limit_events',
                 'integrator_guard_events'):
         assert key in values
-    assert float(values['achieved_rate_hz']) > 0.98 * RATE
+    assert 0.98 * RATE < float(values['achieved_rate_hz']) < 1.02 * RATE
     assert status.level in (b'\x00', b'\x01')  # OK or WARN, never ERROR here
 
 

@@ -11,7 +11,7 @@ import re
 
 from cocpg_core.params import PARAM_SPECS
 from cocpg_ros import node_params
-from cocpg_ros.node_params import names, NODE_PARAMS, PARAMS
+from cocpg_ros.node_params import NODE_PARAMS, PARAMS
 from cocpg_ros.params_file import (load_model_parameters, NODE_ONLY_PARAMETERS,
                                    ParamsFileError)
 from conftest import ROOT
@@ -40,8 +40,9 @@ def test_the_model_rows_are_the_models_specs():
 
 
 def test_the_node_declares_exactly_the_table(node):
-    declared = set(node._parameters) - node_params.ROS_PARAMETERS
-    assert declared == set(PARAMS), (declared ^ set(PARAMS))
+    declared = set(node._parameters)
+    assert declared - node_params.ROS_PARAMETERS == set(PARAMS), (declared ^ set(PARAMS))
+    assert declared - set(PARAMS) == node_params.ROS_PARAMETERS  # rclpy's own, both ways
 
 
 @pytest.mark.parametrize('p', NODE_PARAMS, ids=lambda p: p.name)
@@ -101,8 +102,16 @@ def test_docs_node_md_lists_exactly_the_node_parameters_with_their_defaults():
         assert f'`{s.name}`' in text, s.name
 
 
-def test_the_tools_know_exactly_the_node_parameters():
-    assert NODE_ONLY_PARAMETERS == names() - names(group='model') | node_params.ROS_PARAMETERS
+def test_the_tools_accept_every_node_parameter_at_its_default_and_nothing_else(tmp_path):
+    rows = {p.name: p.default for p in NODE_ROWS}
+    rows.update(dict.fromkeys(node_params.ROS_PARAMETERS, False))
+    path = tmp_path / 'all.yaml'
+    path.write_text(yaml.safe_dump({'cocpg': {'ros__parameters': rows}}))
+    assert load_model_parameters(str(path)) == {}  # all accepted, none is the model's
+    assert NODE_ONLY_PARAMETERS >= set(rows)
+    path.write_text('cocpg:\n  ros__parameters:\n    sync.enabeld: true\n')
+    with pytest.raises(ParamsFileError, match="unknown parameter 'sync.enabeld'"):
+        load_model_parameters(str(path))
 
 
 @pytest.mark.parametrize('line, words', [
@@ -112,6 +121,8 @@ def test_the_tools_know_exactly_the_node_parameters():
     ('sync.enabled: 1', 'true or false'),
     ('sync.hysteresis: 100.0', 'sync.hysteresis'),
     ('joint_names: right_hip', 'list of strings'),
+    ('joint_names: [a, b]', '4 distinct non-empty names'),
+    ('max_velocity: [1.0, 1.0, 1.0, 300.0]', 'max_velocity[3] (left_knee) is 300'),
 ])
 def test_a_bad_node_parameter_in_a_params_file_is_refused_naming_it(tmp_path, line, words):
     path = tmp_path / 'p.yaml'
