@@ -46,6 +46,28 @@ def _join_negative_values(argv: Sequence[str]) -> List[str]:
     return out
 
 
+def _split_ros_args(argv: Sequence[str]):
+    """
+    Return ``(argv without ROS arguments, the ROS arguments)``.
+
+    ROS arguments run from ``--ros-args`` to a ``--`` or the end, as rcl reads them
+    (launch_ros's Node appends them: node name, namespace, remappings, parameters).
+    """
+    out, ros, inside = [], [], False
+    for a in argv:
+        if a == '--ros-args':
+            inside = True
+            ros.append(a)
+        elif inside and a == '--':
+            inside = False
+            ros.append(a)
+        elif inside:
+            ros.append(a)
+        else:
+            out.append(a)
+    return out, ros
+
+
 def _floats(text: str, n: int, what: str) -> List[float]:
     parts = text.split(',')
     if len(parts) != n:
@@ -142,6 +164,12 @@ def _parser() -> argparse.ArgumentParser:
                      help='hand what was received to the OS at least every S seconds, '
                      '0.05 to 60 (default 1): a killed recorder loses at most the last S '
                      'seconds (see bag-recover)')
+    rec.add_argument('--linger', type=float, default=0.0, metavar='S',
+                     help='on Ctrl-C or SIGTERM, record on for up to S seconds while the '
+                     'topics still have publishers, 0 to 60 (default 0: stop at once); the '
+                     'launch files use it so that the bag ends with the last samples. '
+                     'ROS arguments (--ros-args -r __ns:=/lab1 ...) may follow; relative '
+                     'topic names are resolved in that namespace')
     rcv = sub.add_parser(
         'bag-recover', help='recover what an unfinished bag (a killed recorder) holds',
         description='Read the messages a killed `cocpg record` had flushed (its bag has no '
@@ -365,7 +393,11 @@ def _record(args) -> int:
     if not lo <= args.flush_interval <= hi:
         raise UsageError(f'--flush-interval must be {lo:g} to {hi:g} s, got '
                          f'{args.flush_interval:g}')
-    return record(args.output, args.topics, args.duration, args.flush_interval)
+    from cocpg_ros.recorder import LINGER_MAX_S
+    if not 0.0 <= args.linger <= LINGER_MAX_S:
+        raise UsageError(f'--linger must be 0 to {LINGER_MAX_S:g} s, got {args.linger:g}')
+    return record(args.output, args.topics, args.duration, args.flush_interval, args.linger,
+                  args.ros_args)
 
 
 def _bag_recover(args) -> int:
@@ -405,9 +437,14 @@ def summary(sim) -> str:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the ``cocpg`` command line; return the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    argv, ros_args = _split_ros_args(argv)
     parser = _parser()
     try:
         args = parser.parse_args(_join_negative_values(argv))
+        args.ros_args = ros_args
+        if ros_args and args.command != 'record':
+            raise UsageError(f'cocpg {args.command}: takes no ROS arguments (--ros-args); '
+                             'only cocpg record runs a node')
         if args.command is None:
             parser.print_help()
             return 2

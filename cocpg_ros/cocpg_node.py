@@ -25,7 +25,7 @@ import os
 import sys
 import threading
 import time
-from typing import List
+from typing import List, Optional
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
@@ -34,7 +34,7 @@ from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.ros_params import descriptor as _descriptor
 from cocpg_ros.sync_wiring import SyncWiring
-from cocpg_ros.worker import init_worker
+from cocpg_ros.worker import init_worker, stop_signals_blocked
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -50,6 +50,11 @@ NODE_NAME = 'cocpg'
 MAX_PULSE = 50.0
 WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thread
 DEG = math.pi / 180.0
+# The blend to standing on SIGINT/SIGTERM (begin_shutdown): at most this long (s), well
+# inside the 5 s after which ros2 launch escalates to SIGTERM; over once the output is
+# slower than SHUTDOWN_REST_SPEED (rad/s) on every joint.
+SHUTDOWN_BLEND_MAX_S = 2.0
+SHUTDOWN_REST_SPEED = 1e-3
 
 DOUBLE_ARRAYS = {
     'max_velocity': ('per-joint speed limit (rad/s), order right_hip, left_hip, right_knee, '
@@ -135,6 +140,7 @@ class CocpgNode(Node):
         self._window = (time.monotonic(), 0, 0)  # wall time, samples, limit events
         self._fault_logged = False
         self._pool = None
+        self._stopping = False  # set by begin_shutdown: walking is refused from then on
         self.create_timer(1.0, self._publish_diagnostics)
 
     # -- parameters ------------------------------------------------------------------------
@@ -260,7 +266,8 @@ class CocpgNode(Node):
         self._pool = ProcessPoolExecutor(max_workers=1, initializer=init_worker,
                                          initargs=(WORKER_NICENESS, os.getpid()),
                                          mp_context=multiprocessing.get_context('spawn'))
-        self._pool.submit(is_cached, (0.0,) * 6)
+        with stop_signals_blocked():  # the worker ignores them, from its very start
+            self._pool.submit(is_cached, (0.0,) * 6)
 
     def _pre_set(self, parameters: List[Parameter]) -> List[Parameter]:
         return [_as_doubles(p) if p.name in self._double_names | self._array_names else p
@@ -324,14 +331,62 @@ class CocpgNode(Node):
         return response
 
     def _srv_enable(self, request, response):
-        with self._lock:
-            was = self._ref.enabled
-            self._ref.set_enabled(request.data)
-        response.success = True
-        what = 'walking' if request.data else 'standing'
-        response.message = (f'already {what}' if was == bool(request.data) else
-                            f'blending to {what} over {self._ref.transition_time:g} s')
+        response.success, response.message = self.set_walking(request.data)
         return response
+
+    # -- walking and standing: ~/enable, the shutdown, the lifecycle node ------------------
+    # One code path between walking and standing, for ~/enable, for the blend to standing on
+    # SIGINT/SIGTERM/launch shutdown (run_node's shutdown hook: begin_shutdown and
+    # shutdown_done, cocpg_ros/fixed_rate.py) and for a managed node's deactivate: the
+    # reference cross-fades from wherever the output is to the gait or the standing pose
+    # over transition_time, within every output limit.  Once shutting down, walking is
+    # refused.
+
+    def set_walking(self, walking: bool, max_blend_s: Optional[float] = None):
+        """
+        Blend to walking (True) or to the standing pose (False); return (success, message).
+
+        ``max_blend_s`` caps the blend's duration (and transition_time from then on).
+        """
+        walking = bool(walking)
+        with self._lock:
+            if walking and self._stopping:
+                return False, 'refused: the node is shutting down (blending to standing)'
+            if max_blend_s is not None and self._ref.transition_time > max_blend_s:
+                self._ref.set_transition_time(max_blend_s)
+            was = self._ref.enabled
+            self._ref.set_enabled(walking)
+            seconds = self._ref.transition_time
+        what = 'walking' if walking else 'standing'
+        return True, (f'already {what}' if was == walking else
+                      f'blending to {what} over {seconds:g} s')
+
+    def begin_shutdown(self) -> float:
+        """
+        Start the stop on SIGINT/SIGTERM: blend to standing as ``~/enable false`` does.
+
+        The blend takes transition_time, at most ``SHUTDOWN_BLEND_MAX_S``; returns its
+        seconds (0 when there is nothing to blend: already standing, a fault, no loop).
+        """
+        self._stopping = True
+        ref = self._ref
+        if ref.fault is not None:
+            self.get_logger().warning(f'shutting down while holding the last safe reference '
+                                      f'({ref.fault}): no blend to standing')
+            return 0.0
+        if not self._sampler.alive:
+            return 0.0
+        _, message = self.set_walking(False, max_blend_s=SHUTDOWN_BLEND_MAX_S)
+        self.get_logger().info(f'shutting down: {message}')
+        return 0.0 if self.shutdown_done() else ref.transition_time
+
+    def shutdown_done(self) -> bool:
+        """Return True once the blend of :meth:`begin_shutdown` is over (or cannot run)."""
+        ref = self._ref
+        if ref.fault is not None or not self._sampler.alive:
+            return True
+        return (not ref.enabled and not ref.in_transition
+                and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)
 
     # -- the loop --------------------------------------------------------------------------
 

@@ -18,8 +18,10 @@ import time
 from typing import Callable, List, Optional
 
 from cocpg_ros.ros_params import guard_parameter_services
+from cocpg_ros.stop_signals import StopRequested, StopSignals
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import SignalHandlerOptions
 
 # Sleep until this long before a deadline, then spin: time.sleep overshoots by 50-100 us.
 # The spin costs about SPIN_BEFORE_S * rate_hz of a core (6 % at 1 kHz).
@@ -136,22 +138,24 @@ class FixedRateLoop:
                 k += 1
 
 
-def spin(node) -> None:
+def spin(node, until: Optional[Callable[[], bool]] = None) -> None:
     """
-    Spin ``node`` like ``rclpy.spin``, but outlive a callback that raises.
+    Spin ``node`` like ``rclpy.spin``, but outlive a callback that raises; stop at ``until()``.
 
     With ``rclpy.spin`` one exception in any callback (a malformed request, a bug) ends the
     process, and the reference stream with it, mid-stride.  Here it is logged (the first
     ``CALLBACK_ERRORS_LOGGED``, then every 1000th) and the executor goes on; the sample loop
-    runs in its own thread regardless.
+    runs in its own thread regardless.  The executor wakes at least every ``SPIN_PERIOD_S``
+    to ask ``until()`` (a stop request: a Python signal handler only runs between waits).
     """
     executor = rclpy.get_global_executor()
     executor.add_node(node)
+    until = until or (lambda: False)
     failures = 0
     try:
-        while executor.context.ok():
+        while executor.context.ok() and not until():
             try:
-                executor.spin_once()
+                executor.spin_once(timeout_sec=SPIN_PERIOD_S)
             except (KeyboardInterrupt, ExternalShutdownException):
                 raise
             except Exception as e:  # noqa: B902 - the node must outlive any one callback
@@ -165,9 +169,65 @@ def spin(node) -> None:
         executor.remove_node(node)
 
 
+# -- stopping: signals, the shutdown hook, /clock -------------------------------------------
+# A node's optional shutdown hook: ``begin_shutdown()`` starts an orderly stop (cocpg_node:
+# the blend to the standing pose) and returns the seconds it needs; ``shutdown_done()`` says
+# when it is over.  run_node keeps the node spinning (and its sample loop publishing) until
+# then, for at most SHUTDOWN_LIMIT_S plus SHUTDOWN_SLACK_S, well inside the 5 s after which
+# ros2 launch escalates SIGINT to SIGTERM.  A second signal more than
+# stop_signals.REPEAT_S after the first cuts it short.
+SPIN_PERIOD_S = 0.05  # longest wait of the executor: how late a stop request is seen
+SHUTDOWN_LIMIT_S = 2.0  # longest orderly stop a node may ask for (s)
+SHUTDOWN_SLACK_S = 0.5  # beyond what it asked for: the last samples, a loaded machine (s)
+CLOCK_WAIT_NOTICE_S = 2.0  # sim time without any /clock message for this long: say so once
+
+
+def _orderly_stop(node, stop: StopSignals) -> None:
+    """Run the node's shutdown hook, if it has one, spinning until it is done."""
+    begin = getattr(node, 'begin_shutdown', None)
+    if begin is None:
+        return
+    needed = min(max(float(begin()), 0.0), SHUTDOWN_LIMIT_S)
+    done = getattr(node, 'shutdown_done', None) or (lambda: True)
+    deadline = time.monotonic() + needed + SHUTDOWN_SLACK_S
+    spin(node, until=lambda: done() or stop.forced or time.monotonic() >= deadline)
+    if stop.forced and not done():
+        node.get_logger().warning(f'{stop.last} during the orderly stop: stopping now')
+    elif not done():
+        node.get_logger().warning(f'the orderly stop took longer than {needed:g} s: stopping '
+                                  'now')
+
+
+def notice_clock_wait(node) -> None:
+    """
+    Say once, in the log, that a node on sim time waits for /clock (else it is just silent).
+
+    With ``use_sim_time`` and no message on /clock yet, the node's clock stands at 0 and the
+    sample loop publishes nothing.  A one-shot wall-clock check after
+    ``CLOCK_WAIT_NOTICE_S`` logs what the node waits for and how many publishers /clock has.
+    """
+    from rclpy.clock import Clock, ClockType
+    if not node.get_parameter('use_sim_time').value:
+        return
+    timer = None
+
+    def check():
+        timer.cancel()
+        if node.get_clock().now().nanoseconds == 0:
+            count = node.count_publishers('/clock')
+            node.get_logger().warning(
+                f'waiting for /clock (use_sim_time is true): no sample is published before '
+                f'the first rosgraph_msgs/Clock message on /clock arrives ({count} '
+                f'publisher(s) on /clock now); start the simulation or a bag replay with '
+                f'--clock, or set use_sim_time false')
+
+    timer = node.create_timer(CLOCK_WAIT_NOTICE_S, check, clock=Clock(
+        clock_type=ClockType.STEADY_TIME))
+
+
 def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None) -> int:
     """
-    Run a node with a sample loop (``start``/``stop``) until Ctrl-C or shutdown.
+    Run a node with a sample loop (``start``/``stop``) until SIGINT, SIGTERM or shutdown.
 
     ``factory()`` builds the node; one of ``config_errors`` (or an rclpy parameter error)
     raised there prints ``<name>: cannot start: <reason>`` and returns 1.  Its parameter
@@ -175,27 +235,45 @@ def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None)
     spins with :func:`spin`, which outlives a callback that raises.  Sets the GIL switch
     interval to ``GIL_SWITCH_INTERVAL_S`` first: the sample thread shares the GIL with the
     executor thread, and Python's default of 5 ms would let a busy callback hold it back.
+
+    Stopping (:mod:`cocpg_ros.stop_signals`): SIGINT and SIGTERM are taken over from rclpy,
+    so the first one starts an orderly stop: the node's shutdown hook if it has one
+    (``begin_shutdown``/``shutdown_done``, see above; the sample loop keeps publishing),
+    then ``stop()``, ``destroy_node()`` and exit status 0.  Repeats within
+    ``stop_signals.REPEAT_S`` (a terminal's Ctrl-C under ros2 launch arrives twice) are the
+    same stop; a later one ends the orderly stop at once.  A signal while the node is still
+    being built stops the start-up at once (exit status 0).
     """
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
-    rclpy.init(args=args)
+    stop = StopSignals().install()
     node = None
     errors = tuple(config_errors) + (rclpy.exceptions.InvalidParameterValueException,
                                      rclpy.exceptions.InvalidParameterTypeException,
                                      rclpy.exceptions.ParameterException)
     try:
+        stop.interruptible = True
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         try:
             node = factory()
         except errors as e:
             print(f'{name}: cannot start: {e}', file=sys.stderr)
             return 1
         guard_parameter_services(node)
+        notice_clock_wait(node)
+        stop.interruptible = False
+        if stop.requested:
+            return 0
         node.start()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        spin(node, until=lambda: stop.requested)
+        if stop.requested and not stop.forced:
+            _orderly_stop(node, stop)
+    except (StopRequested, KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stop.interruptible = False
         if node is not None:
             node.stop()
             node.destroy_node()
         rclpy.try_shutdown()
+        stop.restore()
     return 0

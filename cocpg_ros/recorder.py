@@ -5,7 +5,9 @@ Each message is stored as it arrived on the wire (its own header stamp untouched
 receive time as the bag's log time.  Topics may appear late: they are looked up every half
 second and subscribed when they show up.  Subscriptions only queue the serialized bytes; one
 writer thread writes them, so a slow disk does not slow the callbacks.  On Ctrl-C or SIGTERM
-the queue is drained and the bag is closed, so everything received is readable; an existing
+the queue is drained and the bag is closed, so everything received is readable (with
+``--linger S`` it first records on for up to S s while its topics still have publishers: the
+launch files use it so that the bag ends with the generator's blend to standing); an existing
 OUT is refused, never overwritten.
 
 Killed without warning (SIGKILL, a power cut of the process), the bag has no summary and no
@@ -30,6 +32,7 @@ DEFAULT_TOPICS = ('/cocpg/reference', '/cocpg/phase', '/daq/joint_states')
 DISCOVERY_PERIOD_S = 0.5
 FLUSH_INTERVAL_S = 1.0  # longest time a received message stays in memory only
 FLUSH_RANGE_S = (0.05, 60.0)
+LINGER_MAX_S = 60.0  # longest --linger: recording on after a stop signal (s)
 
 
 def get_message(msgtype: str):
@@ -147,31 +150,63 @@ class Recorder:
 
 
 def record(out: str, topics: Sequence[str], duration: float = 0.0,
-           flush_interval: float = FLUSH_INTERVAL_S) -> int:
-    """Run the recorder until Ctrl-C, SIGTERM or ``duration`` s; return the exit status."""
+           flush_interval: float = FLUSH_INTERVAL_S, linger: float = 0.0,
+           ros_args: Sequence[str] = ()) -> int:
+    """
+    Run the recorder until SIGINT, SIGTERM or ``duration`` s; return the exit status.
+
+    On the first SIGINT or SIGTERM it goes on recording for up to ``linger`` s while any
+    of its topics still has a publisher (so that, stopped together with the nodes, the bag
+    holds their last samples: cocpg_node's blend to standing), then closes the bag.  A
+    repeat within ``stop_signals.REPEAT_S`` is the same stop; a later one ends the lingering.
+    ``ros_args`` (``--ros-args ...``) go to rclpy: a node name, a namespace (relative topic
+    names are resolved in it), remappings.
+    """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
-    rclpy.init()
+    from rclpy.signals import SignalHandlerOptions
+    from cocpg_ros.stop_signals import StopSignals
+    if not 0.0 <= linger <= LINGER_MAX_S:
+        print(f'error: cocpg record: the linger time must be 0 to {LINGER_MAX_S:g} s, got '
+              f'{linger:g}', file=sys.stderr)
+        return 2
+    stop = StopSignals().install()
+    rclpy.init(args=['cocpg', *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     node = Node('cocpg_recorder')
     # One executor for the whole run: rclpy.spin_once would add and remove the node on every
     # call, which costs a noticeable share of the CPU at thousands of messages per second.
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        rec = Recorder(node, out, topics or DEFAULT_TOPICS, flush_interval)
-    except RecorderError as e:
+        topics = [node.resolve_topic_name(t) for t in (topics or DEFAULT_TOPICS)]
+        rec = Recorder(node, out, topics, flush_interval)
+    except (RecorderError, rclpy.exceptions.InvalidTopicNameException) as e:
         node.destroy_node()
         rclpy.try_shutdown()
+        stop.restore()
         print(f'error: cocpg record: {e}', file=sys.stderr)
         return 2
     t_end = time.monotonic() + duration if duration > 0 else None
     last = time.monotonic()
+
+    published = [0.0, True]  # when the publishers were last counted, and if any were left
+
+    def go_on() -> bool:
+        now = time.monotonic()
+        if not stop.requested:
+            return t_end is None or now < t_end
+        if stop.forced or now > stop.first + linger:
+            return False
+        if now - published[0] >= 0.05:
+            published[:] = now, any(node.count_publishers(t) for t in rec.topics)
+        return published[1]
+
     try:
-        while rclpy.ok() and (t_end is None or time.monotonic() < t_end):
+        while rclpy.ok() and go_on():
             try:
                 executor.spin_once(timeout_sec=0.1)
-            except Exception:  # noqa: B902 - SIGTERM may invalidate the context mid-call
+            except Exception:  # noqa: B902 - the context may go away mid-call
                 if rclpy.ok():
                     raise
                 break  # shutting down: close the bag below
@@ -186,8 +221,9 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        stop.restore()
     counts = ', '.join(f'{t}: {n}' for t, n in rec.received.items())
-    print(f'wrote {out}: {rec.written} messages ({counts})')
+    print(f'wrote {out}: {rec.written} messages ({counts})', flush=True)
     return 0
 
 

@@ -6,17 +6,41 @@ is killed (SIGKILL, a crash): it holds both ends of its queue, so it never sees 
 go, and it keeps multiprocessing's resource tracker alive with it.  Every crash and restart
 of the generator would leave two idle processes behind.  :func:`init_worker` asks Linux to
 kill the worker when its parent dies.
+
+Signals: a terminal's Ctrl-C goes to the whole process group, the worker included, where
+it used to end in a ``KeyboardInterrupt`` traceback from inside multiprocessing.  The worker
+is the parent's to stop (the pool's shutdown when the node stops, the death signal when it
+dies), so it ignores SIGINT and SIGTERM.  To close the window between its start and
+:func:`init_worker`, the parent spawns it with the two signals blocked
+(:func:`stop_signals_blocked`): the blocked mask is inherited across fork and exec, and
+signals that arrive meanwhile stay pending in the parent, which handles them right after.
+multiprocessing's resource tracker is started in the same way by multiprocessing itself.
 """
 
+import contextlib
 import ctypes
 import os
 import signal
 
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def stop_signals_blocked():
+    """Block SIGINT and SIGTERM in this thread while processes are spawned in the body."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def init_worker(niceness: int, parent_pid: int) -> None:
-    """Lower the worker's priority by ``niceness``; make it die with ``parent_pid``."""
+    """Lower the worker's priority by ``niceness``; ignore SIGINT/SIGTERM; die with the parent."""
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
     os.nice(niceness)
     try:
         libc = ctypes.CDLL(None, use_errno=True)

@@ -1,24 +1,107 @@
-"""Launch the COCPG generator with the shipped (or a given) params file."""
+"""
+Launch the COCPG generator (cocpg_node, node name ``cocpg``) with a params file.
+
+``ros2 launch cocpg_ros cocpg.launch.py [params_file:=FILE] [sync:=true|false]
+[use_sim_time:=true|false] [namespace:=NS]``
+
+- ``params_file``: the ROS params file (default: the shipped config/cocpg.yaml; ``cocpg fit``
+  writes one for a wearer).
+- ``sync``: ``true`` or ``false`` sets ``sync.enabled`` (lock to the measured gait on
+  ``daq/joint_states``); empty (the default) keeps what the params file says.
+- ``use_sim_time``: follow /clock (the node says so in its log while it waits for it).
+- ``namespace``: run the node as ``/NS/cocpg`` (its topics ``/NS/cocpg/reference``, ...) and
+  listen for the measured gait on ``/NS/daq/joint_states``; ``/diagnostics`` and ``/clock``
+  stay global.  A params file's ``cocpg:`` section still applies.
+
+Stopping: Ctrl-C (or launch's own SIGINT) makes the node blend to the standing pose within
+at most 2 s, publishing all along, then exit 0 (``process has finished cleanly``).
+"""
 
 import os
 
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+import yaml
+
+SHARE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # installed or source
+NODE_NAME = 'cocpg'
+BOOLEANS = {'true': True, 'false': False}
+
+
+def namespace_of(context) -> str:
+    """Return the ``namespace`` argument as an absolute namespace ('' for none)."""
+    ns = LaunchConfiguration('namespace').perform(context).strip().strip('/')
+    return f'/{ns}' if ns else ''
+
+
+def boolean(context, name: str, allow_empty: bool = False):
+    """Return the launch argument ``name`` as True/False (None if empty and allowed)."""
+    text = LaunchConfiguration(name).perform(context).strip().lower()
+    if allow_empty and not text:
+        return None
+    if text not in BOOLEANS:
+        raise ValueError(f'launch argument {name}:={text!r}: use true or false'
+                         + (' (or leave it empty)' if allow_empty else ''))
+    return BOOLEANS[text]
+
+
+def params_for_namespace(path: str, ns: str):
+    """
+    Return the params of node ``cocpg`` in ``path`` as a dict, for a namespaced node.
+
+    A params file's ``cocpg:`` (or ``/cocpg:``) section names the node without a namespace,
+    and rcl would not apply it to ``/NS/cocpg``; launch_ros writes a dict for the node's
+    full name.  Wildcard sections (``/**``) apply by themselves and are left to the file.
+    """
+    with open(path, encoding='utf-8') as f:
+        data = yaml.safe_load(f) or {}
+    out = {}
+    for key in (NODE_NAME, '/' + NODE_NAME, f'{ns}/{NODE_NAME}'):
+        section = data.get(key) if isinstance(data, dict) else None
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            out.update(section['ros__parameters'])
+    return out
+
+
+def generator(context, *args, **kwargs):
+    """Return the cocpg_node action for the performed launch arguments."""
+    ns = namespace_of(context)
+    params_file = LaunchConfiguration('params_file').perform(context)
+    if not os.path.isfile(params_file):
+        raise FileNotFoundError(f'launch argument params_file:={params_file}: no such file')
+    parameters = [params_file]
+    if ns:
+        parameters.append(params_for_namespace(params_file, ns))
+    overrides = {'use_sim_time': boolean(context, 'use_sim_time')}
+    sync = boolean(context, 'sync', allow_empty=True)
+    if sync is not None:
+        overrides['sync.enabled'] = sync
+    parameters.append(overrides)
+    remappings = []
+    if ns:  # the measured gait of this namespace (relative: resolved in it)
+        remappings = [('/daq/joint_states', 'daq/joint_states')]
+    return [Node(package='cocpg_ros', executable='cocpg_node', name=NODE_NAME,
+                 namespace=ns or None, output='screen', parameters=parameters,
+                 remappings=remappings)]
+
+
+def declare_arguments():
+    """Return this file's launch arguments (closed_loop.launch.py passes them on)."""
+    return [
+        DeclareLaunchArgument('params_file', default_value=os.path.join(
+            SHARE, 'config', 'cocpg.yaml'), description='ROS params file for the cocpg node'),
+        DeclareLaunchArgument('sync', default_value='', description=(
+            'true/false: sync.enabled (lock to the measured gait); empty: as the params file '
+            'says')),
+        DeclareLaunchArgument('use_sim_time', default_value='false',
+                              description='follow /clock instead of the system clock'),
+        DeclareLaunchArgument('namespace', default_value='', description=(
+            'namespace of the nodes and their topics (also the /daq topics); empty: none')),
+    ]
 
 
 def generate_launch_description():
     """Return the launch description: cocpg_node with params_file (default: the shipped)."""
-    default_params = os.path.join(get_package_share_directory('cocpg_ros'), 'config',
-                                  'cocpg.yaml')
-    params = LaunchConfiguration('params_file')
-    return LaunchDescription([
-        DeclareLaunchArgument('params_file', default_value=default_params,
-                              description='ROS params file for the cocpg node'),
-        DeclareLaunchArgument('use_sim_time', default_value='false',
-                              description='follow /clock instead of the system clock'),
-        Node(package='cocpg_ros', executable='cocpg_node', name='cocpg', output='screen',
-             parameters=[params, {'use_sim_time': LaunchConfiguration('use_sim_time')}]),
-    ])
+    return LaunchDescription(declare_arguments() + [OpaqueFunction(function=generator)])

@@ -1,0 +1,166 @@
+"""
+Stopping by signal, with real processes (issues 14 and 15): Ctrl-C and SIGTERM end cleanly.
+
+A terminal's Ctrl-C is a SIGINT to the whole process group (the node, its calibration
+worker, multiprocessing's resource tracker); under ``ros2 launch`` launch sends the node a
+second SIGINT within milliseconds.  cocpg_node blends to the standing pose within at most
+2 s first, publishing all along and within its limits; daq_node stops at once; the recorder
+with ``--linger`` records on until the generator is gone.  Every process exits with status 0
+and without a traceback.  The ros2 launch / ros2 run variants are in tests/test_launch.py.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from conftest import ROOT
+import numpy as np
+import pytest
+from ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, Probe
+from sensor_msgs.msg import JointState
+from test_recorder import read_stamps
+
+STANDING_RAD = np.radians([0.0, 0.0, 2.0, 2.0])  # config/cocpg.yaml standing_pose
+
+
+def start(*args, module='cocpg_ros.cocpg_node', group=0):
+    """Start ``python -m module *args`` in process group ``group`` (0: a new one)."""
+    return subprocess.Popen([sys.executable, '-m', module, *args], cwd=ROOT, env=node_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            process_group=group)
+
+
+def finish(proc, timeout=15.0):
+    """Wait for ``proc`` (killed after ``timeout``); return (seconds waited, stdout, stderr)."""
+    t0 = time.monotonic()
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        raise AssertionError(f'still running {timeout:g} s after the signal: {err[-2000:]}')
+    return time.monotonic() - t0, out, err
+
+
+def assert_clean(proc, err, what):
+    assert proc.returncode == 0, f'{what}: exit status {proc.returncode}: {err[-3000:]}'
+    assert 'Traceback' not in err and 'KeyboardInterrupt' not in err, f'{what}: {err[-3000:]}'
+
+
+def walking(probe, ref, timeout=30.0):
+    """Wait until the reference has been walking for a while (past the blend-in)."""
+    probe.wait_for(lambda: len(probe.snapshot(ref)) > 1500, timeout, 'the reference')
+    time.sleep(0.5)
+
+
+@pytest.mark.parametrize('how', ['terminal Ctrl-C plus launch SIGINT', 'SIGTERM'])
+def test_cocpg_node_blends_to_standing_then_exits_cleanly(how):
+    # SIGTERM with a transition_time of 5 s: the blend is capped at 2 s.
+    tt = 1.0 if how.startswith('terminal') else 5.0
+    node = start('--ros-args', '--params-file', CONFIG, '-p', f'transition_time:={tt}')
+    probe = Probe('probe_signals')
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state)
+        walking(probe, ref)
+        t_sig = time.monotonic()
+        if how.startswith('terminal'):
+            os.killpg(node.pid, signal.SIGINT)  # the terminal: the whole group
+            node.send_signal(signal.SIGINT)  # launch: the node again, milliseconds later
+        else:
+            node.send_signal(signal.SIGTERM)
+        waited, _, err = finish(node)
+        time.sleep(0.2)  # the last samples in flight
+        got = probe.snapshot(ref)
+    finally:
+        probe.close()
+        if node.poll() is None:
+            node.kill()
+    assert_clean(node, err, 'cocpg_node')
+    blend = min(tt, 2.0)
+    assert waited < blend + 1.5, f'stopped {waited:.2f} s after the signal'
+    after = [m for t, m in got if t > t_sig]
+    recv_after = np.array([t for t, _ in got if t > t_sig]) - t_sig
+    # Walking when the signal came, standing at the end; published all along the blend.
+    pos = np.array([m[2] for m in after])
+    assert np.abs(pos[0] - STANDING_RAD).max() > np.radians(3.0), 'was not walking'
+    np.testing.assert_allclose(pos[-1], STANDING_RAD, atol=np.radians(0.05))
+    assert recv_after[-1] > 0.9 * blend and np.diff(recv_after).max() < 0.3, (
+        f'published for {recv_after[-1]:.2f} s after the signal, largest pause '
+        f'{np.diff(recv_after).max():.3f} s')
+    # No step beyond max_velocity / rate_hz, finite, on the grid, within the limits.
+    assert_safe_stream(got)
+    assert 'blending to standing' in err
+
+
+def test_a_second_signal_after_a_second_stops_the_blend_at_once():
+    node = start('--ros-args', '--params-file', CONFIG, '-p', 'transition_time:=5.0')
+    probe = Probe('probe_signals2')
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state)
+        walking(probe, ref)
+        node.send_signal(signal.SIGINT)
+        time.sleep(1.3)
+        node.send_signal(signal.SIGINT)
+        waited, _, err = finish(node)
+        got = probe.snapshot(ref)
+    finally:
+        probe.close()
+        if node.poll() is None:
+            node.kill()
+    assert_clean(node, err, 'cocpg_node')
+    assert waited < 0.8, f'stopped {waited:.2f} s after the second signal'
+    assert 'SIGINT during the orderly stop: stopping now' in err
+    assert_safe_stream(got)
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_daq_node_stops_at_once_and_cleanly(sig):
+    node = start('--ros-args', module='cocpg_ros.daq_node')
+    probe = Probe('probe_daq_signals')
+    try:
+        meas = probe.record(JointState, '/daq/joint_states', joint_state)
+        probe.wait_for(lambda: len(probe.snapshot(meas)) > 500, 30.0, 'the replay')
+        os.killpg(node.pid, getattr(signal, sig))
+        waited, _, err = finish(node)
+    finally:
+        probe.close()
+    assert_clean(node, err, 'daq_node')
+    assert waited < 2.0, f'stopped {waited:.2f} s after the signal'
+
+
+def test_recorder_with_linger_keeps_the_generators_blend_to_standing(tmp_path):
+    # Both in one process group, stopped as a terminal does: the generator blends to
+    # standing and exits; the recorder records until the generator's topics are gone.
+    node = start('--ros-args', '--params-file', CONFIG)
+    out = tmp_path / 'bag'
+    rec = start('record', '-o', str(out), '--linger', '4', '/cocpg/reference',
+                module='cocpg_ros.cli', group=node.pid)
+    probe = Probe('probe_rec_signals')
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state)
+        walking(probe, ref)
+        time.sleep(1.0)  # the recorder subscribes within half a second of the topic
+        os.killpg(node.pid, signal.SIGINT)
+        _, _, err = finish(node)
+        waited, out_text, rec_err = finish(rec)
+    finally:
+        probe.close()
+        for p in (node, rec):
+            if p.poll() is None:
+                p.kill()
+    assert_clean(node, err, 'cocpg_node')
+    assert_clean(rec, rec_err, 'cocpg record')
+    assert waited < 2.0, f'the recorder stopped {waited:.2f} s after the generator'
+    assert 'wrote' in out_text
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import get_typestore, Stores
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(str(out)) as reader:
+        pos = np.array([ts.deserialize_cdr(raw, c.msgtype).position
+                        for c, _, raw in reader.messages()])
+    stamps, _ = read_stamps(str(out), '/cocpg/reference')
+    assert len(pos) > 1000 and np.all(np.diff(stamps) > 0)
+    # The bag ends where the generator ended: at the standing pose.
+    np.testing.assert_allclose(pos[-1], STANDING_RAD, atol=np.radians(0.05))
