@@ -34,7 +34,7 @@ from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.ros_params import descriptor as _descriptor
 from cocpg_ros.sync_wiring import SyncWiring
-from cocpg_ros.worker import init_worker, stop_signals_blocked
+from cocpg_ros.worker import init_worker, stop_pool, stop_signals_blocked
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -374,8 +374,8 @@ class CocpgNode(Node):
             self.get_logger().warning(f'shutting down while holding the last safe reference '
                                       f'({ref.fault}): no blend to standing')
             return 0.0
-        if not self._sampler.alive:
-            return 0.0
+        if not self._sampler.alive or self._sampler.samples == 0:
+            return 0.0  # nothing published yet (e.g. waiting for /clock): nothing to blend
         _, message = self.set_walking(False, max_blend_s=SHUTDOWN_BLEND_MAX_S)
         self.get_logger().info(f'shutting down: {message}')
         return 0.0 if self.shutdown_done() else ref.transition_time
@@ -383,7 +383,7 @@ class CocpgNode(Node):
     def shutdown_done(self) -> bool:
         """Return True once the blend of :meth:`begin_shutdown` is over (or cannot run)."""
         ref = self._ref
-        if ref.fault is not None or not self._sampler.alive:
+        if ref.fault is not None or not self._sampler.alive or self._sampler.samples == 0:
             return True
         return (not ref.enabled and not ref.in_transition
                 and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)
@@ -399,7 +399,7 @@ class CocpgNode(Node):
         """Stop the sample thread and the calibration worker."""
         self._sampler.stop()
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            stop_pool(self._pool)
 
     def _publish_sample(self, stamp_ns: int):
         with self._lock:

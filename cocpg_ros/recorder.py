@@ -33,6 +33,7 @@ DISCOVERY_PERIOD_S = 0.5
 FLUSH_INTERVAL_S = 1.0  # longest time a received message stays in memory only
 FLUSH_RANGE_S = (0.05, 60.0)
 LINGER_MAX_S = 60.0  # longest --linger: recording on after a stop signal (s)
+DRAIN_S = 0.2  # after the linger: record on until no message came for this long (s)
 
 
 def get_message(msgtype: str):
@@ -190,17 +191,26 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
     t_end = time.monotonic() + duration if duration > 0 else None
     last = time.monotonic()
 
-    published = [0.0, True]  # when the publishers were last counted, and if any were left
+    # Lingering: when the publishers were last counted, whether any were left, and the
+    # message count and time of the last arrival (the last messages are still taken from
+    # the subscriptions' queues after their publishers went: until DRAIN_S of quiet).
+    published = [0.0, True]
+    arrivals = [-1, 0.0]
 
     def go_on() -> bool:
         now = time.monotonic()
         if not stop.requested:
             return t_end is None or now < t_end
-        if stop.forced or now > stop.first + linger:
+        if stop.forced or now > stop.first + linger + DRAIN_S:
             return False
+        n = sum(rec.received.values())
+        if n != arrivals[0]:
+            arrivals[:] = n, now
         if now - published[0] >= 0.05:
             published[:] = now, any(node.count_publishers(t) for t in rec.topics)
-        return published[1]
+        if published[1] and now <= stop.first + linger:
+            return True
+        return now - arrivals[1] < DRAIN_S
 
     try:
         while rclpy.ok() and go_on():

@@ -9,12 +9,14 @@ kill the worker when its parent dies.
 
 Signals: a terminal's Ctrl-C goes to the whole process group, the worker included, where
 it used to end in a ``KeyboardInterrupt`` traceback from inside multiprocessing.  The worker
-is the parent's to stop (the pool's shutdown when the node stops, the death signal when it
-dies), so it ignores SIGINT and SIGTERM.  To close the window between its start and
-:func:`init_worker`, the parent spawns it with the two signals blocked
-(:func:`stop_signals_blocked`): the blocked mask is inherited across fork and exec, and
-signals that arrive meanwhile stay pending in the parent, which handles them right after.
-multiprocessing's resource tracker is started in the same way by multiprocessing itself.
+is the parent's to stop, so it ignores SIGINT; SIGTERM ends it silently (Python's default),
+and :func:`stop_pool` sends it when the node stops: waiting for a worker that is still
+starting up (imports, at low priority on a loaded machine) would hold the node's exit for
+seconds.  To close the window between the worker's start and :func:`init_worker`, the
+parent spawns it with SIGINT blocked (:func:`stop_signals_blocked`): the blocked mask is
+inherited across fork and exec, and a signal that arrives meanwhile stays pending in the
+parent, which handles it right after.  multiprocessing's resource tracker is started in the
+same way by multiprocessing itself.
 """
 
 import contextlib
@@ -36,10 +38,22 @@ def stop_signals_blocked():
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+def stop_pool(pool) -> None:
+    """Shut ``pool`` (a ProcessPoolExecutor) down without waiting; end its workers (SIGTERM)."""
+    procs = getattr(pool, '_processes', None)  # CPython's ProcessPoolExecutor: {pid: Process}
+    processes = list(procs.values()) if isinstance(procs, dict) else []
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in processes:
+        try:
+            p.terminate()
+        except (OSError, ValueError, AttributeError):  # gone already
+            pass
+
+
 def init_worker(niceness: int, parent_pid: int) -> None:
-    """Lower the worker's priority by ``niceness``; ignore SIGINT/SIGTERM; die with the parent."""
-    for s in STOP_SIGNALS:
-        signal.signal(s, signal.SIG_IGN)
+    """Lower the worker's priority by ``niceness``; ignore SIGINT; die with the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
     os.nice(niceness)
     try:

@@ -101,17 +101,23 @@ def test_a_second_signal_after_a_second_stops_the_blend_at_once():
         ref = probe.record(JointState, '/cocpg/reference', joint_state)
         walking(probe, ref)
         node.send_signal(signal.SIGINT)
-        time.sleep(1.3)
+        time.sleep(1.3)  # the blend (capped at 2 s) is under way
+        t_second = time.monotonic()
         node.send_signal(signal.SIGINT)
         waited, _, err = finish(node)
+        time.sleep(0.2)
         got = probe.snapshot(ref)
     finally:
         probe.close()
         if node.poll() is None:
             node.kill()
     assert_clean(node, err, 'cocpg_node')
-    assert waited < 0.8, f'stopped {waited:.2f} s after the second signal'
     assert 'SIGINT during the orderly stop: stopping now' in err
+    # The blend is cut where it was: publishing ends at once, short of the standing pose.
+    last_recv, last = got[-1]
+    assert last_recv - t_second < 0.5, f'published {last_recv - t_second:.2f} s on'
+    assert np.abs(last[2] - STANDING_RAD).max() > np.radians(0.5)
+    assert waited < 3.0, f'exited {waited:.2f} s after the second signal'
     assert_safe_stream(got)
 
 
