@@ -374,16 +374,22 @@ class CocpgNode(Node):
             self.get_logger().warning(f'shutting down while holding the last safe reference '
                                       f'({ref.fault}): no blend to standing')
             return 0.0
-        if not self._sampler.alive or self._sampler.samples == 0:
-            return 0.0  # nothing published yet (e.g. waiting for /clock): nothing to blend
+        if self._nothing_to_blend():
+            return 0.0
         _, message = self.set_walking(False, max_blend_s=SHUTDOWN_BLEND_MAX_S)
         self.get_logger().info(f'shutting down: {message}')
         return 0.0 if self.shutdown_done() else ref.transition_time
 
+    def _nothing_to_blend(self) -> bool:
+        # No sample loop, nothing published yet, or sim time with no /clock (the clock
+        # stands at 0, so no blend could advance).
+        return (not self._sampler.alive or self._sampler.samples == 0
+                or self.get_clock().now().nanoseconds == 0)
+
     def shutdown_done(self) -> bool:
         """Return True once the blend of :meth:`begin_shutdown` is over (or cannot run)."""
         ref = self._ref
-        if ref.fault is not None or not self._sampler.alive or self._sampler.samples == 0:
+        if ref.fault is not None or self._nothing_to_blend():
             return True
         return (not ref.enabled and not ref.in_transition
                 and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)

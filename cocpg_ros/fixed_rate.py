@@ -203,7 +203,7 @@ def notice_clock_wait(node) -> None:
     Say once, in the log, that a node on sim time waits for /clock (else it is just silent).
 
     With ``use_sim_time`` and no message on /clock yet, the node's clock stands at 0 and the
-    sample loop publishes nothing.  A one-shot wall-clock check after
+    sample loop publishes nothing after the sample of time 0.  A one-shot wall-clock check after
     ``CLOCK_WAIT_NOTICE_S`` logs what the node waits for and how many publishers /clock has.
     """
     from rclpy.clock import Clock, ClockType
@@ -216,10 +216,10 @@ def notice_clock_wait(node) -> None:
         if node.get_clock().now().nanoseconds == 0:
             count = node.count_publishers('/clock')
             node.get_logger().warning(
-                f'waiting for /clock (use_sim_time is true): no sample is published before '
-                f'the first rosgraph_msgs/Clock message on /clock arrives ({count} '
-                f'publisher(s) on /clock now); start the simulation or a bag replay with '
-                f'--clock, or set use_sim_time false')
+                f'waiting for /clock (use_sim_time is true): the clock stands at 0 and no '
+                f'samples follow until the first rosgraph_msgs/Clock message arrives on '
+                f'/clock ({count} publisher(s) on /clock now); start the simulation or a bag '
+                f'replay with --clock, or set use_sim_time false')
 
     timer = node.create_timer(CLOCK_WAIT_NOTICE_S, check, clock=Clock(
         clock_type=ClockType.STEADY_TIME))

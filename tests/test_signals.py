@@ -170,3 +170,22 @@ def test_recorder_with_linger_keeps_the_generators_blend_to_standing(tmp_path):
     assert len(pos) > 1000 and np.all(np.diff(stamps) > 0)
     # The bag ends where the generator ended: at the standing pose.
     np.testing.assert_allclose(pos[-1], STANDING_RAD, atol=np.radians(0.05))
+
+
+def test_a_node_on_sim_time_without_clock_says_what_it_waits_for_once():
+    node = start('--ros-args', '--params-file', CONFIG, '-p', 'use_sim_time:=true')
+    probe = Probe('probe_clock')
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state)
+        time.sleep(6.0)  # the notice comes after 2 s without /clock
+        os.killpg(node.pid, signal.SIGINT)
+        waited, _, err = finish(node)
+        got = probe.snapshot(ref)
+    finally:
+        probe.close()
+    assert_clean(node, err, 'cocpg_node')
+    # At most the sample of time 0 (the clock stands there): nothing follows it.
+    assert len(got) <= 1 and all(m[0] == 0 for _, m in got), f'{len(got)} samples'
+    assert err.count('waiting for /clock') == 1, err
+    assert 'use_sim_time is true' in err and '0 publisher(s) on /clock' in err
+    assert waited < 2.0  # nothing was published, so there is nothing to blend
