@@ -52,8 +52,10 @@ WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thre
 DEG = math.pi / 180.0
 # The blend to standing on SIGINT/SIGTERM (begin_shutdown): at most this long (s), well
 # inside the 5 s after which ros2 launch escalates to SIGTERM; over once the output is
-# slower than SHUTDOWN_REST_SPEED (rad/s) on every joint.
+# within SHUTDOWN_REST_POSE (rad) of the standing pose and slower than SHUTDOWN_REST_SPEED
+# (rad/s), on every joint.
 SHUTDOWN_BLEND_MAX_S = 2.0
+SHUTDOWN_REST_POSE = 1e-5
 SHUTDOWN_REST_SPEED = 1e-3
 
 DOUBLE_ARRAYS = {
@@ -391,7 +393,11 @@ class CocpgNode(Node):
         ref = self._ref
         if ref.fault is not None or self._nothing_to_blend():
             return True
-        return (not ref.enabled and not ref.in_transition
+        # At the standing pose and at rest (not ``in_transition``: that also counts ramps of
+        # omega, which the sync may restart while the replay stops beside us).
+        return (not ref.enabled
+                and all(abs(p - q * DEG) < SHUTDOWN_REST_POSE for p, q in
+                        zip(ref.position, ref.standing_pose))
                 and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)
 
     # -- the loop --------------------------------------------------------------------------

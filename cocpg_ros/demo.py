@@ -1,25 +1,36 @@
 """
-The closed-loop bench in software: DAQ replay, generator and recorder, then an evaluation.
+The whole loop in software: fit the wearer, generate in sync with them, record, evaluate.
 
 ``python -m cocpg_ros.demo [--duration 20] [--out DIR]`` (the README's first command):
-starts ``daq_node`` replaying the shipped GaitPrint walk (Wiles et al. 2023), ``cocpg_node``
-with ``config/cocpg.yaml`` and ``cocpg record`` as three separate processes, records for
-``--duration`` seconds, stops them, and prints per-joint RMS and maximum differences (deg)
-between the generated reference and the measured gait after phase alignment
-(:mod:`cocpg_core.compare`), the stride frequencies, and writes ``closed_loop.png``.
+
+1. **fit**: ``cocpg fit`` on the first ``FIT_S`` seconds of the shipped GaitPrint walk
+   (Wiles et al. 2023) writes the wearer's params file;
+2. **run**: ``daq_node`` replays the rest of the walk (strides the fit never saw) on
+   ``/daq/joint_states``, ``cocpg_node`` generates with the shipped config, the fitted
+   parameters and ``sync.enabled``, and ``cocpg record`` records both streams, as three
+   processes over DDS, for ``--duration`` seconds from the generator's start;
+3. **stop**: SIGINT to all three, as a terminal's Ctrl-C: the generator blends to standing,
+   the recorder (``--linger``) records until it is gone;
+4. **report** with ``cocpg evaluate``'s code (:func:`cocpg_ros.evaluation.run_evaluate`):
+   strides to lock and phase error, per-joint RMS and maximum, stride frequencies; and the
+   figures ``closed_loop.png`` (the reference locking onto the measured gait) and
+   ``evaluation.png`` (limit cycles, trajectories, error: the paper's Figures 11-13).
 """
 
 import argparse
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
 
-import numpy as np
-
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
+BAG = os.path.join(ROOT, 'bags', 'gaitprint_healthy_young')
+FIT_S = 25.0  # s of the walk the fit sees; the replay starts there
+LINGER_S = 4.0  # the recorder's wait for the generator's blend to standing (s)
+TOPICS = ('/cocpg/reference', '/cocpg/phase', '/cocpg/sync', '/daq/joint_states')
 
 
 def progress(msg):
@@ -27,135 +38,148 @@ def progress(msg):
     print(f'[demo] {msg}', file=sys.stderr, flush=True)
 
 
-def _start(args, log):
-    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get('PYTHONPATH', ''))
-    return subprocess.Popen([sys.executable, '-m', *args], cwd=ROOT, env=env, stdout=log,
-                            stderr=subprocess.STDOUT)
+class Process:
+    """A process of the bench, its output in ``<out>/<name>.log``."""
+
+    def __init__(self, name, args, out):
+        self.name = name
+        self.log = os.path.join(out, f'{name}.log')
+        self._file = open(self.log, 'w')
+        self.signalled = False
+        env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get('PYTHONPATH', ''))
+        self.proc = subprocess.Popen([sys.executable, '-m', *args], cwd=ROOT, env=env,
+                                     stdout=self._file, stderr=subprocess.STDOUT)
+
+    def text(self) -> str:
+        with open(self.log) as f:
+            return f.read()
+
+    def wait_for(self, text, timeout=60.0):
+        t_end = time.monotonic() + timeout
+        while text not in self.text():
+            if self.proc.poll() is not None:
+                raise RuntimeError(f'{self.name} ended (status {self.proc.returncode}): '
+                                   f'{self.text()[-1500:]}')
+            if time.monotonic() > t_end:
+                raise RuntimeError(f'{self.name}: no {text!r} after {timeout:g} s')
+            time.sleep(0.1)
+
+    def interrupt(self) -> None:
+        """Send SIGINT (once: a second one would cut the orderly stop short)."""
+        if self.proc.poll() is None and not self.signalled:
+            self.proc.send_signal(signal.SIGINT)
+            self.signalled = True
+
+    def stop(self, timeout=15.0) -> int:
+        self.interrupt()
+        try:
+            self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self._file.close()
+        return self.proc.returncode
 
 
-def read_streams(bag):
-    """Return ``{topic: (t s, angles (n, 4) deg)}`` for the two JointState streams of a bag."""
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import get_typestore, Stores
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    out = {}
-    with Reader(bag) as reader:
-        for topic in ('/cocpg/reference', '/daq/joint_states'):
-            conns = [c for c in reader.connections if c.topic == topic]
-            t, a = [], []
-            for conn, _, raw in reader.messages(connections=conns):
-                msg = ts.deserialize_cdr(raw, conn.msgtype)
-                t.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
-                a.append(np.degrees(msg.position))
-            if not t:
-                raise RuntimeError(f'{bag}: nothing was recorded on {topic}')
-            out[topic] = (np.array(t), np.array(a))
-    return out
+def fit_wearer(out) -> str:
+    """Fit the generator to the first FIT_S s of the walk with ``cocpg fit``; return the file."""
+    from cocpg_ros import cli, gait_io
+    rec = gait_io.read_bag(BAG)
+    part = rec.t <= FIT_S
+    contacts = rec.contacts[part] if rec.contacts is not None else None
+    fit_bag = os.path.join(out, 'fit_bag')
+    gait_io.write_bag(gait_io.GaitRecording(rec.t[part], rec.angles[part], contacts,
+                                            f'{rec.source}, first {FIT_S:g} s'), fit_bag)
+    params = os.path.join(out, 'wearer.yaml')
+    status = cli.main(['fit', fit_bag, '-o', params])
+    if status != 0:
+        raise RuntimeError(f'cocpg fit failed (status {status})')
+    return params
 
 
-def plot(streams, cmp, path):
-    """Write the demo's figure: the last strides over time and the mean strides."""
-    from cocpg_ros.plots import _pyplot
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, 3, figsize=(16, 8))
-    (t_r, a_r), (t_m, a_m) = streams['/cocpg/reference'], streams['/daq/joint_states']
-    t0 = max(t_r[-1], t_m[-1]) - 5.0
-    for row, (j, name) in enumerate(((0, 'hip'), (2, 'knee'))):
-        ax = axes[row, 0]
-        ax.plot(t_m[t_m >= t0] - t0, a_m[t_m >= t0, j], label='measured (GaitPrint replay)')
-        ax.plot(t_r[t_r >= t0] - t0, a_r[t_r >= t0, j], label='COCPG reference')
-        ax.set(xlabel='time (s, last 5 s)', ylabel=f'right {name} flexion (deg)',
-               title=f'Right {name}: closed-loop run')
-        ax.legend(loc='upper right', fontsize='small')
-        phase = 100.0 * np.arange(len(cmp.mean_reference)) / len(cmp.mean_reference)
-        for col, jj in ((1, j), (2, j + 1)):
-            ax = axes[row, col]
-            side = 'right' if jj % 2 == 0 else 'left'
-            key = f'{side}_{name}'
-            ax.plot(phase, cmp.mean_measured[:, jj], label='measured')
-            ax.plot(phase, cmp.mean_reference[:, jj], label='COCPG')
-            ax.set(xlabel='gait phase (% of stride, 0 = max hip flexion)',
-                   ylabel=f'{side} {name} flexion (deg)',
-                   title=f'{side} {name} mean stride: RMS {cmp.rms[key]:.1f} deg, '
-                         f'max {cmp.max_abs[key]:.1f} deg')
-            ax.legend(loc='upper right', fontsize='small')
-    for ax in axes.flat:
-        ax.grid(True, alpha=0.3)
-    fig.suptitle('Closed-loop bench: daq_node (GaitPrint, Wiles et al. 2023) + cocpg_node '
-                 '(Fu et al. 2024), recorded by cocpg record')
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-
-
-def report(cmp) -> str:
-    """Return the evaluation as a table for people."""
-    lines = ['| joint | RMS difference (deg) | max difference (deg) |', '|---|---:|---:|']
-    for j in cmp.rms:
-        lines.append(f'| {j} | {cmp.rms[j]:.2f} | {cmp.max_abs[j]:.2f} |')
-    f_ref, f_meas = cmp.stride_frequency
-    lines.append(f'\nstride frequency: reference {f_ref:.3f} Hz, measured {f_meas:.3f} Hz; '
-                 f'strides averaged: {cmp.strides[0]} and {cmp.strides[1]}')
-    lines.append('alignment: mean strides over phase, each stride from one maximum of the '
-                 'right hip to the next (cocpg_core/compare.py)')
-    return '\n'.join(lines)
+def run_bench(out, params, duration) -> str:
+    """Run replay, generator and recorder; stop them as Ctrl-C does; return the bag."""
+    bag = os.path.join(out, 'bag')
+    procs = []
+    try:
+        progress(f'starting daq_node (the walk from {FIT_S:g} s on) and cocpg record')
+        daq = Process('daq_node', ['cocpg_ros.daq_node', '--ros-args', '-p', f'bag:={BAG}',
+                                   '-p', f'start_offset:={FIT_S}'], out)
+        procs.append(daq)
+        rec = Process('recorder', ['cocpg_ros.cli', 'record', '-o', bag, '--linger',
+                                   str(LINGER_S), *TOPICS], out)
+        procs.append(rec)
+        rec.wait_for('recording /daq/joint_states')
+        progress('starting cocpg_node: shipped config + fitted parameters, sync.enabled true')
+        gen = Process('cocpg_node', ['cocpg_ros.cocpg_node', '--ros-args', '--params-file',
+                                     CONFIG, '--params-file', params, '-p',
+                                     'sync.enabled:=true'], out)
+        procs.insert(0, gen)
+        rec.wait_for('recording /cocpg/reference')
+        progress(f'recording {", ".join(TOPICS)} for {duration:g} s into {bag}')
+        t_end = time.monotonic() + duration
+        while time.monotonic() < t_end:
+            for p in procs:
+                if p.proc.poll() is not None:
+                    raise RuntimeError(f'{p.name} ended early: {p.text()[-1500:]}')
+            time.sleep(0.2)
+        progress('stopping all three with SIGINT (as Ctrl-C): the generator blends to '
+                 'standing, the recorder waits for it')
+        for p in procs:
+            p.interrupt()
+    finally:
+        status = {p.name: p.stop() for p in procs}
+    bad = {n: s for n, s in status.items() if s != 0}
+    if bad:
+        raise RuntimeError(f'not stopped cleanly: {bad} (logs in {out})')
+    return bag
 
 
 def main(argv=None) -> int:
-    """Run the bench; return the exit status."""
-    from cocpg_core.compare import compare
-    parser = argparse.ArgumentParser(prog='cocpg demo', description=__doc__.strip()
-                                     .splitlines()[0])
-    parser.add_argument('--duration', type=float, default=20.0, help='seconds to record')
+    """Run the loop; return the exit status."""
+    from cocpg_ros import evaluation
+    parser = argparse.ArgumentParser(prog='python -m cocpg_ros.demo',
+                                     description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--duration', type=float, default=20.0,
+                        help='seconds to run the generator (default 20; at most '
+                        f'{50 - FIT_S:g}: the rest of the walk)')
     parser.add_argument('--out', default=os.path.join(ROOT, 'out', 'closed_loop'),
-                        help='folder for the bag, the logs and the plot (made anew)')
+                        help='folder for the params file, the bag, the logs and the figures '
+                        '(made anew)')
     args = parser.parse_args(argv)
-    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    if not 6.0 <= args.duration <= 50.0 - FIT_S:
+        parser.error(f'--duration must be 6 to {50 - FIT_S:g} s')
+    t_start = time.monotonic()
     if os.path.exists(args.out):
-        import shutil
         shutil.rmtree(args.out)
     os.makedirs(args.out)
-    bag = os.path.join(args.out, 'bag')
-    logs = open(os.path.join(args.out, 'nodes.log'), 'w')
-    procs = []
     try:
-        progress('starting daq_node (GaitPrint replay) and cocpg_node (generator)')
-        procs.append(_start(['cocpg_ros.daq_node'], logs))
-        procs.append(_start(['cocpg_ros.cocpg_node', '--ros-args', '--params-file', CONFIG],
-                            logs))
-        time.sleep(2.0)
-        progress(f'recording /cocpg/reference, /cocpg/phase, /daq/joint_states for '
-                 f'{args.duration:g} s into {bag}')
-        rec = subprocess.run([sys.executable, '-m', 'cocpg_ros.cli', 'record', '-o', bag,
-                              '--duration', str(args.duration)], cwd=ROOT,
-                             env=dict(os.environ, PYTHONPATH=ROOT), capture_output=True,
-                             text=True)
-        if rec.returncode != 0:
-            progress(f'the recorder failed: {rec.stderr.strip()}')
-            return 1
-        progress(rec.stdout.strip())
-    finally:
-        for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs:
-            try:
-                p.wait(timeout=10.0)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        logs.close()
-    streams = read_streams(bag)
-    (t_r, a_r), (t_m, a_m) = streams['/cocpg/reference'], streams['/daq/joint_states']
-    # The recorder starts 2 s after the generator, whose blend-in from standing (1 s) is over.
-    try:
-        cmp = compare(t_r, a_r, t_m, a_m)
-    except ValueError as e:
-        progress(f'too little recorded to compare ({e}); record longer (--duration)')
+        progress(f'1/4 fit: cocpg fit on the first {FIT_S:g} s of {BAG}')
+        params = fit_wearer(args.out)
+        progress('2/4 run the closed loop')
+        bag = run_bench(args.out, params, args.duration)
+    except RuntimeError as e:
+        progress(str(e))
         return 1
-    print(report(cmp))
+    progress('3/4 evaluate: cocpg evaluate of the recorded reference against the replay')
+    try:
+        result = evaluation.run_evaluate(bag, baseline=False, progress=progress)
+    except ValueError as e:
+        progress(f'too little recorded to evaluate ({e}); run longer (--duration)')
+        return 1
+    print()
+    print(evaluation.format_table(result))
+    progress('4/4 figures')
     png = os.path.join(args.out, 'closed_loop.png')
-    plot(streams, cmp, png)
-    print(f'\nwrote {bag} (rosbag2 MCAP) and {png}')
+    if 'lock' in result['models']['COCPG']:
+        evaluation.plot_lock(result, png, title=(
+            'Closed loop: daq_node replays GaitPrint (Wiles et al. 2023), cocpg_node '
+            '(Fu et al. 2024) fitted on other strides of the walk, sync on'))
+    evaluation.plot_evaluation(result, os.path.join(args.out, 'evaluation.png'))
+    print(f'\nwrote {params} (cocpg fit), {bag} (rosbag2 MCAP), {png} and '
+          f'{os.path.join(args.out, "evaluation.png")}; logs in {args.out}/*.log '
+          f'({time.monotonic() - t_start:.0f} s)')
+    print(f'the same report: cocpg evaluate {bag} --no-baseline')
     return 0
 
 

@@ -16,6 +16,7 @@ from typing import Dict, Optional
 from cocpg_core import evaluate as ev
 from cocpg_core.compare import JOINTS, stride_starts
 from cocpg_core.fit import fit_cocpg, fit_rayleigh, FitResult, from_params
+from cocpg_core.locking import locking
 from cocpg_core.params import CocpgParams, PARAM_SPECS
 from cocpg_ros import gait_io
 import numpy as np
@@ -88,6 +89,11 @@ def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
         res = ev.evaluate(tr, angles, t, meas)
         res['source'] = source
         res['parameters'] = params
+        if source.startswith('recorded'):  # a live run: how it locked onto the wearer
+            try:
+                res['lock'] = locking(tr, angles, t, meas)
+            except ValueError as e:
+                progress(f'no lock figures: {e}')
         res['t_reference'], res['reference_angles'] = np.asarray(tr), np.asarray(angles)
         out['models'][name] = res
     out['measured'] = res['measured']  # the same for every model: computed by evaluate
@@ -133,6 +139,20 @@ def format_table(result) -> str:
                      f'{100 * fs["right_hip"]:13.1f} / {100 * fs["left_hip"]:4.1f}'
                      f'{s["phase_difference"]:15.3f}{s["strides"]:9d}'
                      f'{s["strides_left_out"]:10d}')
+    for name, res in result['models'].items():
+        lock = res.get('lock')
+        if lock is None:
+            continue
+        n, pe = lock['strides_to_lock'], lock['phase_error_pct']
+        when = (f'locked from stride {n} of {lock["events"]}' if n else
+                f'not locked by the end ({lock["events"]} strides)')
+        if lock['events_left_out']:
+            when += f', {lock["events_left_out"]} over gaps of the reference left out'
+
+        lines.append(f'{name} lock: {when} (|phase error| within '
+                     f'{100 * lock["tolerance"]:.0f} % of a stride from there on); phase error '
+                     f'from the lock on: RMS {pe["rms"]:.1f} %, mean {pe["mean"]:+.1f} %, max '
+                     f'{pe["max"]:.1f} % of a stride (> 0: the reference leads)')
     lines.append('per stride: each measured stride against the reference at the lag that '
                  'fits that stride best; single lag: one lag for the run (docs/RESULTS.md)')
     lines.append('forward share: the hip extension share of the stride; phase: how far the '
@@ -195,6 +215,76 @@ def plot_evaluation(result, path: str) -> None:
         ax.set_title(f'{joint}: modelling error')
         ax.legend()
     fig.suptitle(f'{result["bag"]}: COCPG and Rayleigh CPG against the measured gait')
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def plot_lock(result, path: str, title: str = '') -> None:
+    """
+    Write the PNG of a live run: the reference locking onto the measured gait.
+
+    Top: the right hip over the first strides (the reference blends in and locks) and the
+    right hip and knee over the last seconds; bottom: the phase error per stride with the
+    lock tolerance, and the mean strides of hip and knee.  Needs a recorded reference.
+    """
+    from cocpg_ros.plots import _pyplot
+    res = result['models']['COCPG']
+    lock = res['lock']
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(15, 9))
+    t_m, meas = result['t_measured'], result['measured_angles']
+    t_r, ref = res['t_reference'], res['reference_angles']
+    t0 = float(t_r[0])
+    first = (t_m >= t0) & (t_m <= t0 + 8.0)
+    ax = axes[0, 0]
+    ax.plot(t_m[first] - t0, meas[first, 0], 'k', label='measured (replay)')
+    keep = t_r <= t0 + 8.0
+    ax.plot(t_r[keep] - t0, ref[keep, 0], 'tab:blue', label='COCPG reference')
+    n = lock['strides_to_lock']
+    if n:
+        t_lock = float(lock['event_times'][n - 1]) - t0
+        ax.axvline(t_lock, color='tab:green', ls='--', label=f'locked (stride {n})')
+    ax.set(xlabel='time from the start of the generator (s)', ylabel='right hip flexion (deg)',
+           title='Right hip: the reference blends in and locks onto the wearer')
+    ax.legend(loc='upper right', fontsize='small')
+    ax = axes[0, 1]
+    t_end = min(float(t_r[-1]), float(t_m[-1]))
+    last_m = (t_m >= t_end - 4.0) & (t_m <= t_end)
+    last_r = (t_r >= t_end - 4.0) & (t_r <= t_end)
+    for j, joint, color in ((0, 'right hip', 'tab:blue'), (2, 'right knee', 'tab:orange')):
+        ax.plot(t_m[last_m] - t0, meas[last_m, j], color='k', lw=1.0)
+        ax.plot(t_r[last_r] - t0, ref[last_r, j], color=color, label=f'{joint}: reference')
+    ax.plot([], [], 'k', lw=1.0, label='measured')
+    ax.set(xlabel='time from the start of the generator (s)', ylabel='flexion (deg)',
+           title='The last seconds: reference and measured gait in phase')
+    ax.legend(loc='upper right', fontsize='small')
+    ax = axes[1, 0]
+    tol = 100 * lock['tolerance']
+    ax.axhspan(-tol, tol, color='tab:green', alpha=0.15, label=f'lock tolerance +-{tol:.0f} %')
+    ax.plot(np.arange(1, len(lock['phase_errors']) + 1), 100 * lock['phase_errors'], 'o-',
+            label='phase error at each measured hip maximum')
+    pe = lock['phase_error_pct']
+    ax.set(xlabel='stride of the wearer', ylabel='phase error (% of a stride)',
+           title=(f'Locked from stride {n}: RMS {pe["rms"]:.1f} %, max {pe["max"]:.1f} %'
+                  if n else 'Not locked by the end of the run'))
+    ax.axhline(0.0, color='0.5', lw=0.8)
+    ax.legend(loc='upper right', fontsize='small')
+    ax = axes[1, 1]
+    ms = res['mean_stride']
+    phase = 100.0 * np.arange(len(ms['mean_measured'])) / len(ms['mean_measured'])
+    rms = res['per_stride']['rms']
+    for j, joint, color in ((0, 'right_hip', 'tab:blue'), (2, 'right_knee', 'tab:orange')):
+        ax.plot(phase, ms['mean_measured'][:, j], color='k', lw=1.0)
+        ax.plot(phase, ms['mean_reference'][:, j], color=color,
+                label=f'{joint}: reference (per-stride RMS {rms[joint]:.1f} deg)')
+    ax.plot([], [], 'k', lw=1.0, label='measured')
+    ax.set(xlabel='gait phase (% of stride, 0 = max hip flexion)', ylabel='flexion (deg)',
+           title='Mean strides')
+    ax.legend(loc='upper right', fontsize='small')
+    for a in axes.flat:
+        a.grid(True, alpha=0.3)
+    fig.suptitle(title or f'{result["bag"]}: the generator locking onto the measured gait')
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -242,7 +242,8 @@ def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None)
     then ``stop()``, ``destroy_node()`` and exit status 0.  Repeats within
     ``stop_signals.REPEAT_S`` (a terminal's Ctrl-C under ros2 launch arrives twice) are the
     same stop; a later one ends the orderly stop at once.  A signal while the node is still
-    being built stops the start-up at once (exit status 0).
+    being built stops the start-up at once (exit status 0).  run_node is a process's entry
+    point: when it returns, SIGINT and SIGTERM stay ignored until the process exits.
     """
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     stop = StopSignals().install()
@@ -275,5 +276,5 @@ def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None)
             node.stop()
             node.destroy_node()
         rclpy.try_shutdown()
-        stop.restore()
+        stop.ignore_from_now()  # the process ends now: a late repeat must not kill it
     return 0

@@ -161,7 +161,8 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
     holds their last samples: cocpg_node's blend to standing), then closes the bag.  A
     repeat within ``stop_signals.REPEAT_S`` is the same stop; a later one ends the lingering.
     ``ros_args`` (``--ros-args ...``) go to rclpy: a node name, a namespace (relative topic
-    names are resolved in it), remappings.
+    names are resolved in it), remappings.  A process's entry point: when it returns, SIGINT
+    and SIGTERM stay ignored until the process exits.
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -231,7 +232,7 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-        stop.restore()
+        stop.ignore_from_now()  # the process ends now: a late repeat must not kill it
     counts = ', '.join(f'{t}: {n}' for t, n in rec.received.items())
     print(f'wrote {out}: {rec.written} messages ({counts})', flush=True)
     return 0

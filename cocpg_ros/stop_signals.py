@@ -59,6 +59,18 @@ class StopSignals:
             signal.signal(s, handler if handler is not None else signal.SIG_DFL)
         self._previous = {}
 
+    def ignore_from_now(self) -> None:
+        """
+        Ignore SIGINT and SIGTERM from now on: for the end of a process, after its clean-up.
+
+        Python resets its handlers to the default at exit, so a late repeat (a Ctrl-C held,
+        a supervisor signalling twice) would kill the process with status -2 or -15 after
+        it had stopped cleanly; an ignored signal stays ignored.
+        """
+        for s in SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+        self._previous = {}
+
     def _handle(self, signum, frame) -> None:
         now = time.monotonic()
         self.count += 1

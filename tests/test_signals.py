@@ -17,7 +17,6 @@ import time
 
 from conftest import ROOT
 import numpy as np
-import pytest
 from ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, Probe
 from sensor_msgs.msg import JointState
 from test_recorder import read_stamps
@@ -55,21 +54,16 @@ def walking(probe, ref, timeout=30.0):
     time.sleep(0.5)
 
 
-@pytest.mark.parametrize('how', ['terminal Ctrl-C plus launch SIGINT', 'SIGTERM'])
-def test_cocpg_node_blends_to_standing_then_exits_cleanly(how):
-    # SIGTERM with a transition_time of 5 s: the blend is capped at 2 s.
-    tt = 1.0 if how.startswith('terminal') else 5.0
-    node = start('--ros-args', '--params-file', CONFIG, '-p', f'transition_time:={tt}')
+def test_cocpg_node_blends_to_standing_on_sigterm_within_2_s_then_exits_cleanly():
+    # transition_time 5 s: the blend is capped at 2 s.  (SIGINT, from a terminal and from
+    # launch at once: the recorder test below; ros2 launch: tests/test_launch.py.)
+    node = start('--ros-args', '--params-file', CONFIG, '-p', 'transition_time:=5.0')
     probe = Probe('probe_signals')
     try:
         ref = probe.record(JointState, '/cocpg/reference', joint_state)
         walking(probe, ref)
         t_sig = time.monotonic()
-        if how.startswith('terminal'):
-            os.killpg(node.pid, signal.SIGINT)  # the terminal: the whole group
-            node.send_signal(signal.SIGINT)  # launch: the node again, milliseconds later
-        else:
-            node.send_signal(signal.SIGTERM)
+        node.send_signal(signal.SIGTERM)
         waited, _, err = finish(node)
         time.sleep(0.2)  # the last samples in flight
         got = probe.snapshot(ref)
@@ -78,11 +72,15 @@ def test_cocpg_node_blends_to_standing_then_exits_cleanly(how):
         if node.poll() is None:
             node.kill()
     assert_clean(node, err, 'cocpg_node')
-    blend = min(tt, 2.0)
-    assert waited < blend + 1.5, f'stopped {waited:.2f} s after the signal'
+    assert 'blending to standing over 2 s' in err
+    assert waited < 2.0 + 1.5, f'stopped {waited:.2f} s after the signal'
+    assert_blend_to_standing(got, t_sig, 2.0)
+
+
+def assert_blend_to_standing(got, t_sig, blend):
+    """Check: walking at ``t_sig``, published all along the blend, standing at the end, safe."""
     after = [m for t, m in got if t > t_sig]
     recv_after = np.array([t for t, _ in got if t > t_sig]) - t_sig
-    # Walking when the signal came, standing at the end; published all along the blend.
     pos = np.array([m[2] for m in after])
     assert np.abs(pos[0] - STANDING_RAD).max() > np.radians(3.0), 'was not walking'
     np.testing.assert_allclose(pos[-1], STANDING_RAD, atol=np.radians(0.05))
@@ -91,7 +89,6 @@ def test_cocpg_node_blends_to_standing_then_exits_cleanly(how):
         f'{np.diff(recv_after).max():.3f} s')
     # No step beyond max_velocity / rate_hz, finite, on the grid, within the limits.
     assert_safe_stream(got)
-    assert 'blending to standing' in err
 
 
 def test_a_second_signal_after_a_second_stops_the_blend_at_once():
@@ -121,8 +118,8 @@ def test_a_second_signal_after_a_second_stops_the_blend_at_once():
     assert_safe_stream(got)
 
 
-@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
-def test_daq_node_stops_at_once_and_cleanly(sig):
+def test_daq_node_stops_at_once_and_cleanly_on_sigterm():
+    sig = 'SIGTERM'  # SIGINT: ros2 run in tests/test_launch.py
     node = start('--ros-args', module='cocpg_ros.daq_node')
     probe = Probe('probe_daq_signals')
     try:
@@ -136,7 +133,7 @@ def test_daq_node_stops_at_once_and_cleanly(sig):
     assert waited < 2.0, f'stopped {waited:.2f} s after the signal'
 
 
-def test_recorder_with_linger_keeps_the_generators_blend_to_standing(tmp_path):
+def test_ctrl_c_twice_blends_and_the_recorder_keeps_the_blend_to_standing(tmp_path):
     # Both in one process group, stopped as a terminal does: the generator blends to
     # standing and exits; the recorder records until the generator's topics are gone.
     node = start('--ros-args', '--params-file', CONFIG)
@@ -148,9 +145,13 @@ def test_recorder_with_linger_keeps_the_generators_blend_to_standing(tmp_path):
         ref = probe.record(JointState, '/cocpg/reference', joint_state)
         walking(probe, ref)
         time.sleep(1.0)  # the recorder subscribes within half a second of the topic
-        os.killpg(node.pid, signal.SIGINT)
-        _, _, err = finish(node)
+        t_sig = time.monotonic()
+        os.killpg(node.pid, signal.SIGINT)  # the terminal: the whole group
+        node.send_signal(signal.SIGINT)  # launch: the node again, milliseconds later
+        stopped, _, err = finish(node)
         waited, out_text, rec_err = finish(rec)
+        time.sleep(0.2)
+        got = probe.snapshot(ref)
     finally:
         probe.close()
         for p in (node, rec):
@@ -158,6 +159,8 @@ def test_recorder_with_linger_keeps_the_generators_blend_to_standing(tmp_path):
                 p.kill()
     assert_clean(node, err, 'cocpg_node')
     assert_clean(rec, rec_err, 'cocpg record')
+    assert stopped < 1.0 + 1.5, f'the generator stopped {stopped:.2f} s after the signal'
+    assert_blend_to_standing(got, t_sig, 1.0)  # the repeat did not cut it short
     assert waited < 2.0, f'the recorder stopped {waited:.2f} s after the generator'
     assert 'wrote' in out_text
     from rosbags.rosbag2 import Reader
