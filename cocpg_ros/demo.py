@@ -30,7 +30,7 @@ CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
 BAG = os.path.join(ROOT, 'bags', 'gaitprint_healthy_young')
 FIT_S = 25.0  # s of the walk the fit sees; the replay starts there
 LINGER_S = 4.0  # the recorder's wait for the generator's blend to standing (s)
-TOPICS = ('/cocpg/reference', '/cocpg/phase', '/cocpg/sync', '/daq/joint_states')
+TOPICS = ('/cocpg/reference', '/cocpg/sync', '/daq/joint_states')  # not ~/phase: less load
 
 
 def progress(msg):

@@ -28,7 +28,7 @@ def test_closed_loop_demo_fits_locks_records_and_reports(tmp_path):
     with Reader(str(out / 'bag')) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts['/cocpg/reference'] > 5000 and counts['/daq/joint_states'] > 5000
-    assert '/cocpg/phase' in counts and '/cocpg/sync' in counts
+    assert '/cocpg/sync' in counts
     # 4. the report of cocpg evaluate: errors per joint, frequencies, the lock
     for text in ('COCPG per stride RMS', 'COCPG single lag max', 'stride freq (Hz)',
                  'measured', 'COCPG lock:', 'phase error from the lock on'):
