@@ -24,7 +24,7 @@ import multiprocessing
 import os
 import sys
 import threading
-from typing import List
+from typing import List, Optional
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
 from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapConfig
@@ -36,7 +36,7 @@ from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # 
                                    NODE_PARAMS, ordered, PARAMS)
 from cocpg_ros.ros_params import declare_table
 from cocpg_ros.sync_wiring import SyncWiring
-from cocpg_ros.worker import init_worker
+from cocpg_ros.worker import init_worker, stop_pool, stop_signals_blocked
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -51,6 +51,13 @@ WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thre
 DOUBLE_ARRAYS = {n: (PARAMS[n].text, PARAMS[n].default) for n in ordered('double_array')
                  if PARAMS[n].group == 'node'}
 DEG = math.pi / 180.0
+# The blend to standing on SIGINT/SIGTERM (begin_shutdown): at most this long (s), well
+# inside the 5 s after which ros2 launch escalates to SIGTERM; over once the output is
+# within SHUTDOWN_REST_POSE (rad) of the standing pose and slower than SHUTDOWN_REST_SPEED
+# (rad/s), on every joint.
+SHUTDOWN_BLEND_MAX_S = 2.0
+SHUTDOWN_REST_POSE = 1e-5
+SHUTDOWN_REST_SPEED = 1e-3
 
 
 # The output map's parameters (issue 11) are rows of the table (group 'map'): all live;
@@ -144,6 +151,7 @@ class CocpgNode(Node):
         self._limit_events_seen = 0  # limit events at the last diagnostics
         self._fault_logged = False
         self._pool = None
+        self._stopping = False  # set by begin_shutdown: walking is refused from then on
         self.create_timer(1.0, self._publish_diagnostics)
 
     # -- parameters ------------------------------------------------------------------------
@@ -242,7 +250,8 @@ class CocpgNode(Node):
         self._pool = ProcessPoolExecutor(max_workers=1, initializer=init_worker,
                                          initargs=(WORKER_NICENESS, os.getpid()),
                                          mp_context=multiprocessing.get_context('spawn'))
-        self._pool.submit(is_cached, (0.0,) * 6)
+        with stop_signals_blocked():  # the worker ignores them, from its very start
+            self._pool.submit(is_cached, (0.0,) * 6)
 
     def _pre_set(self, parameters: List[Parameter]) -> List[Parameter]:
         return [_as_doubles(p) if p.name in self._double_names | self._array_names else p
@@ -307,14 +316,72 @@ class CocpgNode(Node):
         return response
 
     def _srv_enable(self, request, response):
-        with self._lock:
-            was = self._ref.enabled
-            self._ref.set_enabled(request.data)
-        response.success = True
-        what = 'walking' if request.data else 'standing'
-        response.message = (f'already {what}' if was == bool(request.data) else
-                            f'blending to {what} over {self._ref.transition_time:g} s')
+        response.success, response.message = self.set_walking(request.data)
         return response
+
+    # -- walking and standing: ~/enable, the shutdown, the lifecycle node ------------------
+    # One code path between walking and standing, for ~/enable, for the blend to standing on
+    # SIGINT/SIGTERM/launch shutdown (run_node's shutdown hook: begin_shutdown and
+    # shutdown_done, cocpg_ros/fixed_rate.py) and for a managed node's deactivate: the
+    # reference cross-fades from wherever the output is to the gait or the standing pose
+    # over transition_time, within every output limit.  Once shutting down, walking is
+    # refused.
+
+    def set_walking(self, walking: bool, max_blend_s: Optional[float] = None):
+        """
+        Blend to walking (True) or to the standing pose (False); return (success, message).
+
+        ``max_blend_s`` caps the blend's duration (and transition_time from then on).
+        """
+        walking = bool(walking)
+        with self._lock:
+            if walking and self._stopping:
+                return False, 'refused: the node is shutting down (blending to standing)'
+            if max_blend_s is not None and self._ref.transition_time > max_blend_s:
+                self._ref.set_transition_time(max_blend_s)
+            was = self._ref.enabled
+            self._ref.set_enabled(walking)
+            seconds = self._ref.transition_time
+        what = 'walking' if walking else 'standing'
+        return True, (f'already {what}' if was == walking else
+                      f'blending to {what} over {seconds:g} s')
+
+    def begin_shutdown(self) -> float:
+        """
+        Start the stop on SIGINT/SIGTERM: blend to standing as ``~/enable false`` does.
+
+        The blend takes transition_time, at most ``SHUTDOWN_BLEND_MAX_S``; returns its
+        seconds (0 when there is nothing to blend: already standing, a fault, no loop).
+        """
+        self._stopping = True
+        ref = self._ref
+        if ref.fault is not None:
+            self.get_logger().warning(f'shutting down while holding the last safe reference '
+                                      f'({ref.fault}): no blend to standing')
+            return 0.0
+        if self._nothing_to_blend():
+            return 0.0
+        _, message = self.set_walking(False, max_blend_s=SHUTDOWN_BLEND_MAX_S)
+        self.get_logger().info(f'shutting down: {message}')
+        return 0.0 if self.shutdown_done() else ref.transition_time
+
+    def _nothing_to_blend(self) -> bool:
+        # No sample loop, nothing published yet, or sim time with no /clock (the clock
+        # stands at 0, so no blend could advance).
+        return (not self._sampler.alive or self._sampler.samples == 0
+                or self.get_clock().now().nanoseconds == 0)
+
+    def shutdown_done(self) -> bool:
+        """Return True once the blend of :meth:`begin_shutdown` is over (or cannot run)."""
+        ref = self._ref
+        if ref.fault is not None or self._nothing_to_blend():
+            return True
+        # At the standing pose and at rest (not ``in_transition``: that also counts ramps of
+        # omega, which the sync may restart while the replay stops beside us).
+        return (not ref.enabled
+                and all(abs(p - q * DEG) < SHUTDOWN_REST_POSE for p, q in
+                        zip(ref.position, ref.standing_pose))
+                and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)
 
     # -- the loop --------------------------------------------------------------------------
 
@@ -327,7 +394,7 @@ class CocpgNode(Node):
         """Stop the sample thread and the calibration worker."""
         self._sampler.stop()
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            stop_pool(self._pool)
 
     _fill = None  # the message fields _publish_sample fills in place, set at its first call
 

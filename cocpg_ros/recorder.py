@@ -11,8 +11,10 @@ the serialized bytes to a deque; one writer thread takes everything queued every
 writer's backlog stays a few tens of milliseconds (``max_backlog_s``, measured as the age of
 the oldest message of each batch).  The executor is rclpy's ``EventsExecutor`` (C++; about a
 third of the CPU of the ``SingleThreadedExecutor`` at 3 kHz, docs/BENCHMARKS.md).  On Ctrl-C
-or SIGTERM the queue is drained and the bag is closed, so everything received is readable; an
-existing OUT is refused, never overwritten.
+or SIGTERM the queue is drained and the bag is closed, so everything received is readable
+(with ``--linger S`` it first records on for up to S s while its topics still have
+publishers: the launch files use it so that the bag ends with the generator's blend to
+standing); an existing OUT is refused, never overwritten.
 
 Killed without warning (SIGKILL, a power cut of the process), the bag has no summary and no
 metadata.yaml.  So the writer closes its MCAP chunk and hands it to the operating system at
@@ -38,6 +40,8 @@ WRITE_PERIOD_S = 0.02  # the writer takes what is queued this often
 FLUSH_INTERVAL_S = 1.0  # longest time a received message stays in memory only
 FLUSH_RANGE_S = (0.05, 60.0)
 _ADD = object()  # queue item: add a connection (the writer is not thread-safe)
+LINGER_MAX_S = 60.0  # longest --linger: recording on after a stop signal (s)
+DRAIN_S = 0.2  # after the linger: record on until no message came for this long (s)
 
 
 def get_message(msgtype: str):
@@ -205,13 +209,31 @@ class Recorder:
 
 
 def record(out: str, topics: Sequence[str], duration: float = 0.0,
-           flush_interval: float = FLUSH_INTERVAL_S) -> int:
-    """Run the recorder until Ctrl-C, SIGTERM or ``duration`` s; return the exit status."""
+           flush_interval: float = FLUSH_INTERVAL_S, linger: float = 0.0,
+           ros_args: Sequence[str] = ()) -> int:
+    """
+    Run the recorder until SIGINT, SIGTERM or ``duration`` s; return the exit status.
+
+    On the first SIGINT or SIGTERM it goes on recording for up to ``linger`` s while any
+    of its topics still has a publisher (so that, stopped together with the nodes, the bag
+    holds their last samples: cocpg_node's blend to standing), then closes the bag.  A
+    repeat within ``stop_signals.REPEAT_S`` is the same stop; a later one ends the lingering.
+    ``ros_args`` (``--ros-args ...``) go to rclpy: a node name, a namespace (relative topic
+    names are resolved in it), remappings.  A process's entry point: when it returns, SIGINT
+    and SIGTERM stay ignored until the process exits.
+    """
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
-    rclpy.init()
+    from cocpg_ros.stop_signals import StopSignals
+    if not 0.0 <= linger <= LINGER_MAX_S:
+        print(f'error: cocpg record: the linger time must be 0 to {LINGER_MAX_S:g} s, got '
+              f'{linger:g}', file=sys.stderr)
+        return 2
+    stop = StopSignals().install()
+    rclpy.init(args=['cocpg', *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     node = Node('cocpg_recorder')
     # One executor for the whole run: rclpy.spin_once would add and remove the node on every
     # call, which costs a noticeable share of the CPU at thousands of messages per second.
@@ -219,16 +241,40 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
     executor.add_node(node)
     never = Future()  # spin in slices of 0.1 s (the EventsExecutor's spin_once runs one event)
     try:
-        rec = Recorder(node, out, topics or DEFAULT_TOPICS, flush_interval)
-    except RecorderError as e:
+        topics = [node.resolve_topic_name(t) for t in (topics or DEFAULT_TOPICS)]
+        rec = Recorder(node, out, topics, flush_interval)
+    except (RecorderError, rclpy.exceptions.InvalidTopicNameException) as e:
         node.destroy_node()
         rclpy.try_shutdown()
+        stop.restore()
         print(f'error: cocpg record: {e}', file=sys.stderr)
         return 2
     t_end = time.monotonic() + duration if duration > 0 else None
     last = time.monotonic()
+
+    # Lingering: when the publishers were last counted, whether any were left, and the
+    # message count and time of the last arrival (the last messages are still taken from
+    # the subscriptions' queues after their publishers went: until DRAIN_S of quiet).
+    published = [0.0, True]
+    arrivals = [-1, 0.0]
+
+    def go_on() -> bool:
+        now = time.monotonic()
+        if not stop.requested:
+            return t_end is None or now < t_end
+        if stop.forced or now > stop.first + linger + DRAIN_S:
+            return False
+        n = sum(rec.received.values())
+        if n != arrivals[0]:
+            arrivals[:] = n, now
+        if now - published[0] >= 0.05:
+            published[:] = now, any(node.count_publishers(t) for t in rec.topics)
+        if published[1] and now <= stop.first + linger:
+            return True
+        return now - arrivals[1] < DRAIN_S
+
     try:
-        while rclpy.ok() and (t_end is None or time.monotonic() < t_end):
+        while rclpy.ok() and go_on():
             try:
                 executor.spin_until_future_complete(never, timeout_sec=0.1)
             except Exception:  # noqa: B902 - SIGTERM may invalidate the context mid-call
@@ -247,6 +293,7 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+        stop.ignore_from_now()  # the process ends now: a late repeat must not kill it
     counts = ', '.join(f'{t}: {n}' for t, n in rec.received.items())
     print(f'wrote {out}: {rec.written} messages ({counts}); writer backlog max '
           f'{rec.max_backlog_s:.3f} s', flush=True)

@@ -32,7 +32,10 @@ def test_sigterm_leaves_a_readable_bag_with_what_was_sent(tmp_path):
                             '/cocpg/reference'], cwd=ROOT, env=node_env(),
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(6.0)
+        # Signal only once it records (its start can take seconds on a loaded machine; a
+        # SIGTERM before it has taken the signals over is not what this tests).
+        read_line(rec, 'recording /cocpg/reference', 60.0)
+        time.sleep(3.0)
         rec.send_signal(signal.SIGTERM)
         rec.wait(timeout=20.0)
     finally:
