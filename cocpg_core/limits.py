@@ -4,9 +4,11 @@ The output limiter: the last stage before the motor, and the safety-critical one
 :class:`Limiter` turns each target sample into the published one: per joint it bounds the
 position, the velocity and the acceleration, brakes towards a position limit so that the
 output reaches it with zero speed, and never passes on a value that is not finite (it holds
-the last safe output and reports a fault instead).  docs/SAFETY.md says what this
-guarantees the controller; tests/test_limits.py shows it.  No ROS, no numpy: plain floats,
-one call per sample.
+the last safe output and reports a fault instead).  Limits replaced while the output moves
+may be narrower than the motion (:attr:`Limiter.limits`): the joint then brakes into them
+within its acceleration bound (:func:`widenings` tells a narrowing from a widening).
+docs/SAFETY.md says what this guarantees the controller; tests/test_limits.py shows it.  No
+ROS, no numpy: plain floats, one call per sample.
 """
 
 from dataclasses import dataclass
@@ -97,9 +99,41 @@ DEFAULT_LIMITS = Limits(
 )
 
 
+def widenings(old: Limits, new: Limits) -> List[str]:
+    """
+    Return what ``new`` widens against ``old``, one line per bound ([] for a narrowing).
+
+    A lower position limit below the old one, an upper one above it, a larger
+    ``max_velocity`` or ``max_acceleration`` each widen the envelope; equal values do not.
+    """
+    out = []
+    for j, joint in enumerate(JOINTS):
+        if new.lower[j] < old.lower[j]:
+            out.append(f'position_limits lower of {joint}: {new.lower[j]:g} rad is below '
+                       f'{old.lower[j]:g} rad in force')
+        if new.upper[j] > old.upper[j]:
+            out.append(f'position_limits upper of {joint}: {new.upper[j]:g} rad is above '
+                       f'{old.upper[j]:g} rad in force')
+        for name, unit in (('max_velocity', 'rad/s'), ('max_acceleration', 'rad/s^2')):
+            n, o = getattr(new, name)[j], getattr(old, name)[j]
+            if n > o:
+                out.append(f'{name} of {joint}: {n:g} {unit} is above {o:g} {unit} in force')
+    return out
+
+
 class Limiter:
     """
     Position, velocity and acceleration bounds on a stream of target samples, per joint.
+
+    Limits narrowed while the output moves (:attr:`limits` replaced between samples) can be
+    narrower than the motion: a joint faster than its new ``max_velocity``, beyond a new
+    position limit, or too fast to stop before one.  Such a joint brakes into them: its speed
+    changes by at most its acceleration bound per sample until its position, speed and
+    braking distance fit the new bounds; from then on they hold as always.  Braking uses the
+    largest ``max_acceleration`` in force since the joint last fitted its bounds, so a
+    narrowed ``max_acceleration`` (which needs more room to stop) does not carry the joint
+    beyond the position limits it had before; with ``max_acceleration`` unchanged or
+    widened, braking is within the acceleration bound in force.
 
     Parameters
     ----------
@@ -120,11 +154,16 @@ class Limiter:
         Samples in which any bound changed the target.
     limit_active : list of 4 bool
         Per joint, whether a bound changed the last sample.
+    braking : list of 4 bool
+        Per joint, whether the last sample braked into narrowed limits.
 
     """
 
     def __init__(self, limits: Limits, dt: float, position: Sequence[float]):
-        self.limits = limits
+        self._limits = limits
+        # Per joint, the deceleration allowed while braking into narrowed limits (rad/s^2).
+        self._brake = list(limits.max_acceleration)
+        self.braking = [False] * 4
         self.dt = float(dt)
         self.position = [min(max(float(p), lo), hi) for p, lo, hi in
                          zip(position, limits.lower, limits.upper)]
@@ -132,6 +171,27 @@ class Limiter:
         self.fault: Optional[str] = None
         self.limit_events = 0
         self.limit_active = [False] * 4
+
+    @property
+    def limits(self) -> Limits:
+        """Return the limits in force."""
+        return self._limits
+
+    @limits.setter
+    def limits(self, limits: Limits) -> None:
+        """Put ``limits`` in force from the next sample; a motion beyond them brakes."""
+        self._brake = [max(b, a) for b, a in zip(self._brake, limits.max_acceleration)]
+        self._limits = limits
+
+    def reset(self, position: Sequence[float]) -> None:
+        """Start again at ``position`` (rad, clipped into the limits) with zero speed."""
+        lim = self._limits
+        self.position = [min(max(float(p), lo), hi) for p, lo, hi in
+                         zip(position, lim.lower, lim.upper)]
+        self.velocity = [0.0] * 4
+        self._brake = list(lim.max_acceleration)
+        self.braking = [False] * 4
+        self.fault = None
 
     def hold(self, why: str) -> Tuple[List[float], List[float]]:
         """Hold the last safe position with zero speed from now on; ``why`` is the fault."""
@@ -150,8 +210,9 @@ class Limiter:
         The velocity of each sample lies in the acceleration window ``vel +- a dt``, within
         ``+-max_velocity``, and below the braking speed of each position limit
         (:func:`braking_speed`), so the output reaches a limit with zero speed and never
-        crosses it.  Only when the window is already empty (limits narrowed live) do
-        position and speed win over acceleration.  While :attr:`fault` is set, or for a
+        crosses it.  When the window is empty (limits narrowed below the motion) the
+        joint brakes: its speed moves towards the bounds by at most the braking
+        acceleration per sample (the class notes).  While :attr:`fault` is set, or for a
         target that is not finite, the last safe position is held.
         """
         if self.fault is not None:
@@ -170,6 +231,7 @@ class Limiter:
         pos, vel = self.position, self.velocity
         new_pos, new_vel = [0.0] * 4, [0.0] * 4
         active = self.limit_active
+        brake, braking = self._brake, self.braking
         event = False
         for j in range(4):
             lo, hi, pj, vj = lim.lower[j], lim.upper[j], pos[j], vel[j]
@@ -191,18 +253,26 @@ class Limiter:
             down = vmax if d_down > far else braking_speed(max(d_down, 0.0), a, dt)
             speed_hi = vmax if vmax < up else up        # position and speed bounds
             speed_lo = -(vmax if vmax < down else down)
+            if lo <= pj <= hi and speed_lo <= vj <= speed_hi:
+                brake[j] = a  # the joint fits its bounds: braking needs no more than a
             v_hi = vj + adt if vj + adt < speed_hi else speed_hi
             v_lo = vj - adt if vj - adt > speed_lo else speed_lo
+            braked = False
             if v_lo > v_hi:
-                # No speed meets every bound (rounding at a limit, or limits narrowed live):
-                # keep the position and speed bounds, as close to the window as they allow.
-                v = speed_lo if vj < speed_lo else (speed_hi if vj > speed_hi else vj)
+                # No speed meets every bound (limits narrowed below the motion, or rounding
+                # at a limit): move towards the position and speed bounds by at most the
+                # braking acceleration (rounding: onto them).
+                bound = speed_lo if vj < speed_lo else (speed_hi if vj > speed_hi else vj)
+                bdt = brake[j] * dt
+                v = vj - bdt if bound < vj - bdt else (vj + bdt if bound > vj + bdt else bound)
+                braked = v != bound
             else:
                 v = v_lo if v_want < v_lo else (v_hi if v_want > v_hi else v_want)
+            braking[j] = braked
             if v != v_want:
                 acted = True
             p = pj + v * dt
-            if lo <= pj <= hi and not lo <= p <= hi:  # rounding only
+            if not braked and lo <= pj <= hi and not lo <= p <= hi:  # rounding only
                 p = lo if p < lo else hi
                 v = (p - pj) / dt
             new_pos[j], new_vel[j] = p, v
