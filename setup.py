@@ -41,6 +41,7 @@ setup(
         'console_scripts': [
             'cocpg = cocpg_ros.cli:main',
             'cocpg_node = cocpg_ros.cocpg_node:main',
+            'cocpg_lifecycle_node = cocpg_ros.lifecycle_node:main',
             'daq_node = cocpg_ros.daq_node:main',
         ],
     },

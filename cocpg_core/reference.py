@@ -264,6 +264,25 @@ class Reference:
         self._fade = _Fade([w for _, w in keep] + [own], self._transition_ticks)
         self._weights = self._fade.weights()
 
+    def restart(self, pose: Optional[Sequence[float]] = None, walk: bool = True) -> None:
+        """
+        Start again from ``pose`` (rad, default the standing pose) at zero speed.
+
+        The next sample is ``pose`` (clipped into the position limits) with zero velocity;
+        from there the output blends over ``transition_time`` into the gait, which resumes
+        where it paused (``walk``), or into the standing pose.  Clears a fault.
+        """
+        if pose is None:
+            pose = [v * DEG for v in self.standing_pose]
+        self.limiter.reset(pose)
+        start = tuple(p / DEG for p in self.limiter.position)
+        self._sources, self._weights, self._fade = [start], [1.0], None
+        self.enabled = False
+        if walk:
+            self.set_enabled(True)
+        elif start != tuple(self.standing_pose):
+            self._add_source(None)
+
     # -- commands --------------------------------------------------------------------------
 
     def reset_phase(self, phase: float = 0.0) -> None:
@@ -353,9 +372,11 @@ class Reference:
         if self._steer is not None:  # the sync owns omega; the output map still ramps
             self._omega = self._steer.advance(omega, self.dt)
 
-    def _angles_deg(self, gen: Optional[Generator]):
+    def _angles_deg(self, gen):
         if gen is None:
             return self.standing_pose
+        if isinstance(gen, tuple):  # a fixed pose (deg): where a restart began
+            return gen
         m = self._map
         x1, x2, x3, x4 = gen.state
         return paper_angles(x1, x2, x3, x4, m['d11'], m['d22'], m['theta'], self._gains,
@@ -381,7 +402,7 @@ class Reference:
         target = [0.0] * 4
         weights = self._fade.weights() if self._fade else self._weights
         for src, w in zip(self._sources, weights):
-            if src is not None:
+            if isinstance(src, Generator):
                 if src.params.omega != self._omega:
                     src.set_omega(self._omega)
                 if not src.step():

@@ -28,11 +28,13 @@ import time
 from typing import List
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
+from cocpg_core.limits import widenings
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS, Limits,
                                   Reference)
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.ros_params import descriptor as _descriptor
+from cocpg_ros.start_pose import START_POSES, StartPose
 from cocpg_ros.sync_wiring import SyncWiring
 from cocpg_ros.worker import init_worker
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -68,6 +70,25 @@ DOUBLE_ARRAYS = {
 }
 
 
+# -- issue 14: start pose and envelope parameters (name, type, default, range, units, what) --
+# Both read-only: they decide what may happen live, so nothing live may change them.
+ISSUE14_PARAMS = (
+    ('start_pose', str, 'standing', ' | '.join(START_POSES), '-',
+     'where the output starts (at start, and at each lifecycle activation): the standing '
+     'pose, or the measured pose on /daq/joint_states (remappable) at zero speed; with '
+     'measured, nothing is published until a recent measurement inside position_limits '
+     'has arrived; read-only'),
+    ('allow_widening_limits', bool, False, 'true | false', '-',
+     'let live changes widen position_limits, max_velocity and max_acceleration (bench '
+     'work only); by default live changes may only narrow them; read-only'),
+)
+LIMIT_NAMES = ('position_limits', 'max_velocity', 'max_acceleration')
+# -- end issue 14 parameters --
+START_ALIGN_S = 0.1  # s: how long a start may wait for the latest measurement to arrive
+START_SLACK_NS = 100_000  # ns: stamp jitter allowed in that wait
+STANDING_TOLERANCE = 1e-9  # rad: the output is at the standing pose (and 1e-6 rad/s: still)
+
+
 class ConfigError(ValueError):
     """A parameter value the node cannot start with; the message names it."""
 
@@ -83,6 +104,9 @@ def _as_doubles(param: Parameter) -> Parameter:
 
 class CocpgNode(Node):
     """The COCPG generator node; ``**kwargs`` go to ``rclpy.node.Node``."""
+
+    # A managed (lifecycle) node publishes only while active (cocpg_ros/lifecycle_node.py).
+    MANAGED = False
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
@@ -102,6 +126,16 @@ class CocpgNode(Node):
         self._perturbation = cfg['perturbation']
         self._pending = None
         self._sync = SyncWiring(self, self._lock, self._ref, cfg['sync'])
+        # Publishing (issue 14): samples go out only while _publishing; a node that wants to
+        # publish (not managed, or active) and has no start pose yet waits for one.
+        self._start = StartPose(self, self.joint_names, cfg['start_pose'])
+        self._walk_on_start = bool(self.get_parameter('start_enabled').value)
+        self._want_publishing = not self.MANAGED
+        self._publishing = self._want_publishing and not self._start.measured
+        self._start_problem = ''  # why a start is not possible (ERROR on /diagnostics)
+        self._start_kind_logged = ''
+        self._align_since = None  # when a usable measured pose was first seen (monotonic s)
+        self._start.listen(self._want_publishing and not self._publishing)
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
@@ -175,6 +209,8 @@ class CocpgNode(Node):
             'start walking (blending in from the standing pose) instead of standing; '
             'read-only', read_only=True))
         SyncWiring.declare(self)
+        for name, _type, default, form, _unit, desc in ISSUE14_PARAMS:
+            d(name, default, _descriptor(f'{desc} ({form})', read_only=True))
 
     def _check_overrides(self):
         overrides = getattr(self, '_parameter_overrides', {}) or {}
@@ -228,9 +264,14 @@ class CocpgNode(Node):
             sync = SyncWiring.config_from(value, self.joint_names_param())
         except ValueError as e:
             raise ConfigError(str(e)) from None
+        start_pose = value('start_pose')
+        if start_pose not in START_POSES:
+            raise ConfigError(f'start_pose must be one of {", ".join(START_POSES)}, got '
+                              f'{start_pose!r}')
         return {'params': params, 'limits': limits, 'transition_time':
                 float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
-                'perturbation': arrays['perturbation'], 'sync': sync}
+                'perturbation': arrays['perturbation'], 'sync': sync,
+                'start_pose': start_pose}
 
     def joint_names_param(self) -> List[str]:
         """Return the (read-only) joint names."""
@@ -280,7 +321,24 @@ class CocpgNode(Node):
         except ConfigError as e:
             self._pending = None
             return SetParametersResult(successful=False, reason=str(e))
+        wider = self._widened(changes, self._pending['limits'])
+        if wider:
+            self._pending = None
+            return SetParametersResult(successful=False, reason=wider)
         return SetParametersResult(successful=True)
+
+    def _widened(self, changes: dict, limits) -> str:
+        """Return why ``limits`` may not replace those in force live ('' if they may)."""
+        if not any(n in changes for n in LIMIT_NAMES):
+            return ''
+        if self.get_parameter('allow_widening_limits').value:
+            return ''
+        wider = widenings(self._ref.limits, limits)
+        if not wider:
+            return ''
+        return ('live changes may only narrow the limits: ' + '; '.join(wider) + '. Widening '
+                'needs a restart with a params file (or allow_widening_limits: true at start, '
+                'for bench work)')
 
     def _post_set(self, parameters: List[Parameter]) -> None:
         cfg, self._pending = self._pending, None
@@ -298,7 +356,22 @@ class CocpgNode(Node):
 
     # -- services --------------------------------------------------------------------------
 
+    def _refused(self, response) -> bool:
+        """Refuse a command while no samples go out (inactive, waiting); say why."""
+        if self._publishing:
+            return False
+        response.success = False
+        response.message = f'not applied: {self._why_not_publishing()}'
+        return True
+
+    def _why_not_publishing(self) -> str:
+        """Return why the node publishes no samples now."""
+        return ('the node publishes nothing yet: ' + (self._start_problem or
+                                                      'waiting for its start pose'))
+
     def _srv_reset_phase(self, request, response):
+        if self._refused(response):
+            return response
         with self._lock:
             self._ref.reset_phase(0.0)
             enabled = self._ref.enabled
@@ -309,6 +382,8 @@ class CocpgNode(Node):
         return response
 
     def _srv_perturb(self, request, response):
+        if self._refused(response):
+            return response
         with self._lock:
             if not self._ref.enabled:
                 response.success, response.message = False, 'not applied: the gait is disabled'
@@ -324,14 +399,110 @@ class CocpgNode(Node):
         return response
 
     def _srv_enable(self, request, response):
-        with self._lock:
-            was = self._ref.enabled
-            self._ref.set_enabled(request.data)
+        if self._refused(response):
+            return response
+        was = self._ref.enabled
+        if request.data:
+            with self._lock:
+                self._ref.set_enabled(True)
+        else:
+            self.blend_to_standing()
         response.success = True
         what = 'walking' if request.data else 'standing'
         response.message = (f'already {what}' if was == bool(request.data) else
                             f'blending to {what} over {self._ref.transition_time:g} s')
         return response
+
+    # -- start and stop (issue 14) ---------------------------------------------------------
+
+    def blend_to_standing(self) -> float:
+        """
+        Blend to the standing pose and hold it; return the blend's duration (s).
+
+        The one path of ``~/enable false``, the lifecycle deactivate and the blend-out at
+        shutdown: the output cross-fades over ``transition_time`` within every limit.
+        """
+        with self._lock:
+            self._ref.set_enabled(False)
+            return self._ref.transition_time
+
+    def standing_reached(self) -> bool:
+        """Return True once the output stands still at the standing pose (or holds a fault)."""
+        with self._lock:
+            ref = self._ref
+            if ref.fault is not None:
+                return True  # holding with zero speed
+            if ref.enabled or ref.in_transition:
+                return False
+            lim = ref.limits
+            goal = [min(max(v * DEG, lo), hi) for v, lo, hi in
+                    zip(ref.standing_pose, lim.lower, lim.upper)]
+            return (all(abs(p - g) <= STANDING_TOLERANCE for p, g in zip(ref.position, goal))
+                    and all(abs(v) <= 1e3 * STANDING_TOLERANCE for v in ref.velocity))
+
+    def _start_check(self) -> str:
+        """Return why the output cannot start from its start pose now ('' if it can)."""
+        return self._start.pose(self._ref.limits)[1]
+
+    def _try_start(self, stamp_ns: int) -> str:
+        """
+        Start publishing with the sample stamped ``stamp_ns``; return '' or why not yet.
+
+        With ``start_pose: measured`` the latest measurement must be recent and inside
+        the position limits (cocpg_ros/start_pose.py); the reason is logged once per kind
+        and shown as ERROR on /diagnostics until a start succeeds.  The first sample is
+        stamped at or after the measurement it starts from (a loop catching up on samples
+        due in the past waits for its stamps to pass it), and for up to ``START_ALIGN_S``
+        the start waits for a tick at which that measurement is the latest one stamped
+        before the sample (no newer one can be on its way).
+        """
+        pose, why, stamp = self._start.pose(self._ref.limits)
+        if why:
+            self._start_problem = why
+            self._align_since = None
+            if self._start.kind != self._start_kind_logged:
+                self._start_kind_logged = self._start.kind
+                self.get_logger().error(f'not publishing: {why}')
+            return why
+        if pose is not None:
+            if stamp > stamp_ns:
+                return 'the sample grid has not reached the measurement yet'
+            now = time.monotonic()
+            if self._align_since is None:
+                self._align_since = now
+            interval = self._start.interval_ns
+            if (stamp_ns - stamp > interval + START_SLACK_NS
+                    and now - self._align_since < START_ALIGN_S):
+                return 'waiting for the latest measurement'
+        with self._lock:
+            self._ref.restart(pose, self._walk_on_start)
+            self._publishing = True
+        self._start_problem = self._start_kind_logged = ''
+        if pose is None:
+            self.get_logger().info('publishing from the standing pose')
+        else:
+            self.get_logger().info(
+                'publishing from the measured pose (' + ', '.join(
+                    f'{n} {p / DEG:.3f}' for n, p in zip(self.joint_names, pose))
+                + f' deg; measurement stamped {stamp * 1e-9:.6f} s, '
+                f'{(stamp_ns - stamp) * 1e-6:.2f} ms before the first sample, stamped '
+                f'{stamp_ns * 1e-9:.6f} s)')
+        return ''
+
+    def _stop_publishing(self, timeout_s: float) -> bool:
+        """Blend to standing, wait for it (at most ``timeout_s``), stop publishing."""
+        t_end = time.monotonic() + timeout_s
+        self.blend_to_standing()
+        while self._publishing and not self.standing_reached() and time.monotonic() < t_end:
+            time.sleep(0.005)
+        reached = self.standing_reached()
+        with self._lock:
+            self._publishing = False
+        if not reached:
+            self.get_logger().warning(f'stopped publishing before standing still (after '
+                                      f'{timeout_s:g} s)')
+        self._start.listen(True)
+        return reached
 
     # -- the loop --------------------------------------------------------------------------
 
@@ -347,6 +518,9 @@ class CocpgNode(Node):
             self._pool.shutdown(wait=False, cancel_futures=True)
 
     def _publish_sample(self, stamp_ns: int):
+        if not self._publishing:
+            if not self._want_publishing or self._try_start(stamp_ns):
+                return
         with self._lock:
             pos, vel = self._ref.tick()
             phase = self._ref.phase
@@ -368,7 +542,12 @@ class CocpgNode(Node):
 
     # -- diagnostics -----------------------------------------------------------------------
 
+    def _listening(self) -> bool:
+        """Return whether the start pose's measurements are needed now (issue 14)."""
+        return self._want_publishing and not self._publishing
+
     def _publish_diagnostics(self):
+        self._start.listen(self._listening())
         now = time.monotonic()
         t_prev, n_prev, lim_prev = self._window
         loop = self._sampler
@@ -398,6 +577,11 @@ class CocpgNode(Node):
         elif loop.errors:
             level = max(level, DiagnosticStatus.WARN)
             message += f'; {loop.errors} samples failed to publish'
+        if not self._publishing:  # issue 14: not started, waiting or inactive
+            if self._start_problem:
+                level, message = DiagnosticStatus.ERROR, f'not publishing: {self._start_problem}'
+            else:
+                message = f'not publishing: {self._why_not_publishing()}'
         status = DiagnosticStatus(level=level, name=f'{self.get_name()}: reference generator',
                                   message=message, hardware_id=self.get_fully_qualified_name())
         gen = ref._gait
@@ -412,6 +596,8 @@ class CocpgNode(Node):
             'enabled': str(ref.enabled), 'in_transition': str(ref.in_transition),
             'omega_hz': f'{ref._omega:.4f}', 'phase': f'{ref.phase:.3f}',
             'samples_published': str(n), 'loop_errors': str(loop.errors),
+            'publishing': str(self._publishing), 'start_pose': self._start.mode,
+            'braking': ','.join(j for j, b in zip(JOINTS, ref.limiter.braking) if b) or '-',
         }
         values.update(self._sync.diagnostics())
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]

@@ -1,0 +1,202 @@
+"""
+cocpg_node with ``start_pose: measured`` beside a running replay (issue 14), real processes.
+
+Without a measurement the node publishes nothing, says why (log once, /diagnostics ERROR)
+and refuses the commands; a measurement arriving starts it at the measured pose at zero
+speed, blending into the gait within every limit.  Killed (SIGKILL) and restarted beside
+the replay, its first sample is within 0.5 deg of the latest measured sample before it.
+"""
+
+import math
+import re
+import signal
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+from ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe, start_node, stop_node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+MEASURED = ('-p', 'start_pose:=measured')
+TOLERANCE_DEG = 0.5
+
+
+def cocpg_status(msg):
+    for st in msg.status:
+        if st.name.startswith('cocpg'):
+            return st.level, st.message
+    return None
+
+
+def runs(received):
+    """Split a recorded stream into runs where the stamps jump by more than 0.2 s."""
+    ns = np.array([m[0] for _, m in received], dtype=np.int64)
+    cuts = np.flatnonzero(np.diff(ns) > 200_000_000) + 1
+    return [received[a:b] for a, b in zip(np.r_[0, cuts], np.r_[cuts, len(received)])]
+
+
+def latest_before(measured, stamp_ns):
+    """Return the latest measured sample stamped at or before ``stamp_ns``, and its age (s)."""
+    ns = np.array([m[0] for _, m in measured], dtype=np.int64)
+    i = int(np.searchsorted(ns, stamp_ns, side='right')) - 1
+    assert i >= 0, 'no measurement before the first sample'
+    return measured[i][1], (stamp_ns - ns[i]) * 1e-9
+
+
+START_LINE = re.compile(r'publishing from the measured pose \(([^)]*) deg; measurement stamped '
+                        r'([0-9.]+) s, ([0-9.-]+) ms before the first sample, stamped '
+                        r'([0-9.]+) s\)')
+
+
+def started(err):
+    """Return (first sample stamp ns, measurement stamp ns, pose deg) from a node's log."""
+    m = START_LINE.search(err)
+    assert m, f'no start line in the log: {err}'
+    pose = [float(x.split()[-1]) for x in m.group(1).split(', ')]
+    return round(float(m.group(4)) * 1e9), round(float(m.group(2)) * 1e9), np.array(pose)
+
+
+def run_of(received, first_ns):
+    """Return the samples of the run whose first published sample is stamped ``first_ns``."""
+    ns = np.array([m[0] for _, m in received], dtype=np.int64)
+    i = int(np.argmin(np.abs(ns - first_ns)))
+    assert abs(ns[i] - first_ns) < 2000, 'the first sample of the run was never received'
+    cut = np.flatnonzero(np.diff(ns[i:]) > 200_000_000)
+    return received[i:i + (int(cut[0]) + 1 if len(cut) else len(received))], i
+
+
+def check_start(received, measured, err, what):
+    """
+    Check one start: the first sample is the latest measured one before it, at zero speed.
+
+    Returns None when the probe missed the run's first samples (DDS discovery of the new
+    process had not finished when it published them), else the difference in deg.
+    """
+    first_ns, meas_ns, logged = started(err)
+    ns = np.array([m[0] for _, m in received], dtype=np.int64)
+    run_ns = ns[(ns >= first_ns - 200_000_000) & (ns <= first_ns + 3_000_000_000)]
+    if not len(run_ns) or run_ns.min() > first_ns + 2000:
+        print(f'{what}: the probe missed the first sample (discovery); not judged')
+        return None
+    run, _ = run_of(received, first_ns)
+    stamp, names, pos, vel = run[0][1]
+    meas, age = latest_before(measured, stamp)
+    assert names == meas[1]
+    diff = np.degrees(np.abs(pos - meas[2]))
+    print(f'{what}: first sample {np.degrees(pos).round(3)} deg, latest measured '
+          f'{np.degrees(meas[2]).round(3)} deg ({age * 1e3:.2f} ms before; the node used the '
+          f'one {(first_ns - meas_ns) * 1e-6:.2f} ms before); difference {diff.max():.3f} deg')
+    assert diff.max() <= TOLERANCE_DEG, diff
+    assert np.abs(np.degrees(pos) - logged).max() < 1e-3  # the pose the node says it took
+    assert np.abs(vel).max() < 1e-9  # at zero speed
+    figures = assert_safe_stream(run)
+    print(f'{what}: {figures}')
+    # It blends from the measured pose into the gait: walking after transition_time.
+    hip = np.array([m[2][0] for _, m in run])
+    assert np.degrees(np.ptp(hip[-1000:])) > 10.0
+    return diff.max()
+
+
+RESTARTS = 4  # at most; stops at the first restart whose first sample the probe received
+
+
+def test_measured_start_waits_for_a_measurement_then_starts_there_and_survives_a_restart():
+    gen = start_node('--params-file', CONFIG, *MEASURED)
+    probe = Probe('probe_start_pose')
+    daq = None
+    logs = []
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=20000)
+        meas = probe.record(JointState, '/daq/joint_states', joint_state, depth=20000)
+        diag = probe.record(DiagnosticArray, '/diagnostics', cocpg_status, depth=50)
+        # No measurement: nothing published, ERROR on /diagnostics, commands refused.
+        probe.wait_for(lambda: any(m and m[0] == b'\x02' for _, m in probe.snapshot(diag)),
+                       30.0, 'the ERROR diagnostics of the waiting node')
+        refusals = [probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=True)),
+                    probe.call(Trigger, '/cocpg/perturb', Trigger.Request()),
+                    probe.call(Trigger, '/cocpg/reset_phase', Trigger.Request())]
+        time.sleep(1.0)
+        assert not probe.snapshot(ref), 'published before any measurement'
+        level, message = [m for _, m in probe.snapshot(diag) if m][-1]
+        assert level == b'\x02' and 'no measured joint state' in message, message
+        for r in refusals:
+            assert not r.success and 'publishes nothing' in r.message, r.message
+        # The replay starts: the generator starts at the measured pose.
+        daq = start_node(module='cocpg_ros.daq_node')
+        probe.wait_for(lambda: len(probe.snapshot(ref)) > 2500, 40.0, 'the first run')
+        for i in range(RESTARTS):
+            gen.kill()  # SIGKILL beside the running replay: no goodbye
+            gen.wait(timeout=10.0)
+            logs.append(_peek_log.lines.pop(gen.pid, '') + gen.stderr.read())
+            time.sleep(0.5)
+            n_before = len(probe.snapshot(ref))
+            gen = start_node('--params-file', CONFIG, *MEASURED)
+            probe.wait_for(lambda: len(probe.snapshot(ref)) > n_before + 2500, 40.0,
+                           f'restart {i + 1}')
+            first_ns = started(_peek_log(gen))[0]
+            got = probe.snapshot(ref)[n_before:]
+            if got and min(m[0] for _, m in got) <= first_ns + 2000:
+                break  # the probe received this restart's first sample
+        time.sleep(0.5)
+        received = probe.snapshot(ref)
+        measured = probe.snapshot(meas)
+    finally:
+        probe.close()
+        if daq is not None:
+            stop_node(daq)
+        out, err = stop_node(gen)
+    logs.append(_peek_log.lines.pop(gen.pid, '') + err)
+    assert gen.returncode == 0 and 'Traceback' not in err, err
+    assert logs[0].count('no measured joint state') == 1, logs[0]  # said once
+    diffs = [check_start(received, measured, log, f'run {k + 1}') for k, log in
+             enumerate(logs)]
+    assert diffs[0] is not None  # the probe was there long before the first start
+    assert any(d is not None for d in diffs[1:]), 'no restart was observed from its start'
+
+
+def _peek_log(proc, timeout=10.0):
+    """Read ``proc``'s stderr up to its start line (kept for later); return what was read."""
+    lines = _peek_log.lines.setdefault(proc.pid, '')
+    t_end = time.monotonic() + timeout
+    while not START_LINE.search(lines) and time.monotonic() < t_end:
+        line = proc.stderr.readline()
+        if not line:
+            break
+        lines += line
+    _peek_log.lines[proc.pid] = lines
+    return lines
+
+
+_peek_log.lines = {}
+
+
+def test_a_measured_pose_outside_the_position_limits_publishes_nothing_and_says_why():
+    # Right hip limits 50..60 deg (the standing pose moved inside them): the replayed hip
+    # (GaitPrint, about -12..+30 deg) never is inside, so the node keeps waiting.
+    lo, hi = math.radians(50.0), math.radians(60.0)
+    limits = f'position_limits:=[{lo}, {hi}, -0.6109, 1.0472, -0.0873, 1.5708, -0.0873, 1.5708]'
+    daq = start_node(module='cocpg_ros.daq_node')
+    gen = start_node('--params-file', CONFIG, *MEASURED, '-p', limits,
+                     '-p', 'standing_pose:=[55.0, 0.0, 2.0, 2.0]')
+    probe = Probe('probe_outside')
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=20000)
+        meas = probe.record(JointState, '/daq/joint_states', joint_state, depth=20000)
+        diag = probe.record(DiagnosticArray, '/diagnostics', cocpg_status, depth=50)
+        probe.wait_for(lambda: any(m and 'outside its position_limits' in m[1]
+                                   for _, m in probe.snapshot(diag)), 30.0,
+                       'the ERROR naming the position limits')
+        probe.wait_for(lambda: len(probe.snapshot(meas)) > 1000, 20.0, 'the measurements')
+        time.sleep(0.5)
+        received = probe.snapshot(ref)
+        measured = probe.snapshot(meas)
+    finally:
+        probe.close()
+        stop_node(daq)
+        gen.send_signal(signal.SIGINT)
+        _, err = stop_node(gen)
+    hip = np.array([m[2][0] for _, m in measured])
+    assert len(hip) > 500 and hip.max() < lo  # measured all along, never inside the limits
+    assert not received, f'{len(received)} samples published from outside the limits'
+    assert err.count('outside its position_limits') == 1, err  # said once
