@@ -84,7 +84,7 @@ ISSUE14_PARAMS = (
 )
 LIMIT_NAMES = ('position_limits', 'max_velocity', 'max_acceleration')
 # -- end issue 14 parameters --
-START_ALIGN_S = 0.1  # s: how long a start may wait for the latest measurement to arrive
+START_ALIGN_S = 0.5  # s: how long a start may wait for the latest measurement to arrive
 START_SLACK_NS = 100_000  # ns: stamp jitter allowed in that wait
 STANDING_TOLERANCE = 1e-9  # rad: the output is at the standing pose (and 1e-6 rad/s: still)
 
@@ -133,7 +133,7 @@ class CocpgNode(Node):
         self._want_publishing = not self.MANAGED
         self._publishing = self._want_publishing and not self._start.measured
         self._start_problem = ''  # why a start is not possible (ERROR on /diagnostics)
-        self._start_kind_logged = ''
+        self._start_kinds_logged = set()
         self._align_since = None  # when a usable measured pose was first seen (monotonic s)
         self._start.listen(self._want_publishing and not self._publishing)
         self.add_pre_set_parameters_callback(self._pre_set)
@@ -452,32 +452,33 @@ class CocpgNode(Node):
         the position limits (cocpg_ros/start_pose.py); the reason is logged once per kind
         and shown as ERROR on /diagnostics until a start succeeds.  The first sample is
         stamped at or after the measurement it starts from (a loop catching up on samples
-        due in the past waits for its stamps to pass it), and for up to ``START_ALIGN_S``
-        the start waits for a tick at which that measurement is the latest one stamped
-        before the sample (no newer one can be on its way).
+        due in the past waits for its stamps to pass it), and that measurement is the latest
+        one stamped before it (no newer one can be on its way: the sample comes within one
+        measurement interval of it).  The start waits up to ``START_ALIGN_S`` for such a
+        tick (latency under load makes most ticks miss), then starts from the latest
+        measurement anyway (a DAQ on another clock never aligns).
         """
         pose, why, stamp = self._start.pose(self._ref.limits)
         if why:
             self._start_problem = why
             self._align_since = None
-            if self._start.kind != self._start_kind_logged:
-                self._start_kind_logged = self._start.kind
+            if self._start.kind not in self._start_kinds_logged:  # once per kind
+                self._start_kinds_logged.add(self._start.kind)
                 self.get_logger().error(f'not publishing: {why}')
             return why
         if pose is not None:
-            if stamp > stamp_ns:
-                return 'the sample grid has not reached the measurement yet'
             now = time.monotonic()
             if self._align_since is None:
                 self._align_since = now
-            interval = self._start.interval_ns
-            if (stamp_ns - stamp > interval + START_SLACK_NS
-                    and now - self._align_since < START_ALIGN_S):
+            ahead = stamp > stamp_ns  # a loop catching up, or a DAQ clock ahead of ours
+            behind = stamp_ns - stamp > self._start.interval_ns + START_SLACK_NS
+            if (ahead or behind) and now - self._align_since < START_ALIGN_S:
                 return 'waiting for the latest measurement'
         with self._lock:
             self._ref.restart(pose, self._walk_on_start)
             self._publishing = True
-        self._start_problem = self._start_kind_logged = ''
+        self._start_problem = ''
+        self._start_kinds_logged = set()
         if pose is None:
             self.get_logger().info('publishing from the standing pose')
         else:

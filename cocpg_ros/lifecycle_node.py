@@ -30,7 +30,6 @@ parameters.
 """
 
 import sys
-import time
 
 from cocpg_ros.cocpg_node import CocpgNode, ConfigError
 from cocpg_ros.fixed_rate import run_node
@@ -39,9 +38,6 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 # The deactivate blend may take this much longer than transition_time (the limits may slow
 # it) before the node stops publishing anyway (s).
 STOP_MARGIN_S = 1.0
-# activate returns once the first sample is out, or after this long (s; it then keeps
-# waiting for a usable start pose, ERROR on /diagnostics).
-START_WAIT_S = 0.5
 
 
 class CocpgLifecycleNode(CocpgNode, LifecycleNode):
@@ -68,7 +64,7 @@ class CocpgLifecycleNode(CocpgNode, LifecycleNode):
 
     def _listening(self) -> bool:
         # Measurements are needed only to activate from the measured pose.
-        return self._configured and not self._active
+        return self._configured and not self._publishing
 
     # -- transitions (executor thread) ---------------------------------------------------
 
@@ -98,13 +94,12 @@ class CocpgLifecycleNode(CocpgNode, LifecycleNode):
             self._start_problem = why
             self.get_logger().error(f'activate refused: {why}')
             return TransitionCallbackReturn.FAILURE
-        # The sample thread starts at its next tick (cocpg_node.CocpgNode._try_start).
+        # The sample thread starts within a few ticks (cocpg_node.CocpgNode._try_start),
+        # from the newest measurement: the executor must not wait here, or it would take
+        # no measurement meanwhile.
         self._start_problem = ''
         self._active = True
         self._want_publishing = True
-        t_end = time.monotonic() + START_WAIT_S
-        while not self._publishing and time.monotonic() < t_end:
-            time.sleep(0.002)
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:

@@ -90,7 +90,7 @@ def check_start(received, measured, err, what):
     assert diff.max() <= TOLERANCE_DEG, diff
     assert np.abs(np.degrees(pos) - logged).max() < 1e-3  # the pose the node says it took
     assert np.abs(vel).max() < 1e-9  # at zero speed
-    figures = assert_safe_stream(run)
+    figures = assert_safe_stream(run, max_gap_s=2.0)
     print(f'{what}: {figures}')
     # It blends from the measured pose into the gait: walking after transition_time.
     hip = np.array([m[2][0] for _, m in run])

@@ -1,0 +1,158 @@
+"""
+cocpg_lifecycle_node over DDS (issue 14): it publishes only while active.
+
+unconfigured -> configure -> activate (blends in from the start pose) -> ``~/enable`` ->
+deactivate (blends to standing, then stops) -> activate -> shutdown (blends out, stops);
+nothing is published outside active, commands are refused there, and every active stretch
+is a safe stream (``assert_safe_stream``) that starts at the start pose at zero speed.  With
+``start_pose: measured`` and no measurement, activate is refused with the reason.
+"""
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import State, Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+import numpy as np
+from ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe, start_node, stop_node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+MODULE = 'cocpg_ros.lifecycle_node'
+STANDING = np.radians([0.0, 0.0, 2.0, 2.0])
+TRANSITION_S = 1.0  # transition_time of config/cocpg.yaml
+
+
+def change(probe, transition):
+    """Ask for a lifecycle transition; return (success, seconds the answer took)."""
+    t0 = time.monotonic()
+    res = probe.call(ChangeState, '/cocpg/change_state',
+                     ChangeState.Request(transition=Transition(id=transition)), timeout=20.0)
+    return res.success, time.monotonic() - t0
+
+
+def state(probe):
+    return probe.call(GetState, '/cocpg/get_state', GetState.Request()).current_state.id
+
+
+def cocpg_status(msg):
+    for st in msg.status:
+        if st.name.startswith('cocpg'):
+            return st.level, st.message
+    return None
+
+
+def stretch(received, t_from, t_to):
+    """Return the samples received between two monotonic times."""
+    return [(t, m) for t, m in received if t_from <= t <= t_to]
+
+
+def test_it_publishes_only_while_active_and_every_transition_is_smooth():
+    proc = start_node('--params-file', CONFIG, module=MODULE)
+    probe = Probe('probe_lifecycle')
+    marks = {}
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=20000)
+        assert state(probe) == State.PRIMARY_STATE_UNCONFIGURED
+        refused = [probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=True)),
+                   probe.call(Trigger, '/cocpg/perturb', Trigger.Request())]
+        assert change(probe, Transition.TRANSITION_CONFIGURE)[0]
+        assert state(probe) == State.PRIMARY_STATE_INACTIVE
+        refused.append(probe.call(Trigger, '/cocpg/reset_phase', Trigger.Request()))
+        time.sleep(1.0)
+        assert not probe.snapshot(ref), 'published before activate'
+        for r in refused:
+            assert not r.success and 'publishes nothing' in r.message, r.message
+        # Activate: standing pose, then into the gait.
+        marks['on1'] = time.monotonic()
+        ok, _ = change(probe, Transition.TRANSITION_ACTIVATE)
+        assert ok and state(probe) == State.PRIMARY_STATE_ACTIVE
+        time.sleep(2.5)
+        # ~/enable false and true while active: the same blend as deactivate.
+        assert probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=False)).success
+        time.sleep(1.5)
+        assert probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=True)).success
+        time.sleep(1.5)
+        # Deactivate mid-stride: blends to standing within transition_time (+ margin).
+        ok, took = change(probe, Transition.TRANSITION_DEACTIVATE)
+        marks['off1'] = time.monotonic()
+        assert ok and state(probe) == State.PRIMARY_STATE_INACTIVE
+        marks['deactivate_s'] = took
+        time.sleep(1.0)
+        n_inactive = len(probe.snapshot(ref))
+        time.sleep(0.5)
+        assert len(probe.snapshot(ref)) == n_inactive, 'published while inactive'
+        # Activate again, then shut down from active: blends out too.
+        marks['on2'] = time.monotonic()
+        assert change(probe, Transition.TRANSITION_ACTIVATE)[0]
+        time.sleep(2.5)
+        ok, took = change(probe, Transition.TRANSITION_ACTIVE_SHUTDOWN)
+        marks['off2'] = time.monotonic()
+        marks['shutdown_s'] = took
+        assert ok and state(probe) == State.PRIMARY_STATE_FINALIZED
+        time.sleep(0.5)
+        received = probe.snapshot(ref)
+    finally:
+        probe.close()
+        _, err = stop_node(proc)
+    assert proc.returncode == 0 and 'Traceback' not in err, err
+    print(f"deactivate took {marks['deactivate_s']:.2f} s, shutdown {marks['shutdown_s']:.2f} s")
+    for t_stop in (marks['deactivate_s'], marks['shutdown_s']):
+        assert TRANSITION_S - 0.1 < t_stop < TRANSITION_S + 1.0  # the blend, bounded
+    for on, off in (('on1', 'off1'), ('on2', 'off2')):
+        run = stretch(received, marks[on], marks[off] + 0.4)
+        figures = assert_safe_stream(run, max_gap_s=2.0)
+        print(f'{on}..{off}: {figures}')
+        first, last = run[0][1], run[-1][1]
+        assert np.allclose(first[2], STANDING, atol=1e-9) and np.abs(first[3]).max() < 1e-9
+        assert np.allclose(last[2], STANDING, atol=1e-9) and np.abs(last[3]).max() < 1e-6
+        pos = np.array([m[2] for _, m in run])
+        assert np.degrees(np.ptp(pos[:, 0])) > 20.0  # it walked in between
+    # Nothing between the two active stretches.
+    gap = stretch(received, marks['off1'] + 0.4, marks['on2'])
+    assert not gap, f'{len(gap)} samples while inactive'
+
+
+def test_measured_start_refuses_to_activate_without_a_measurement_then_starts_there():
+    proc = start_node('--params-file', CONFIG, '-p', 'start_pose:=measured', module=MODULE)
+    probe = Probe('probe_lifecycle_measured')
+    daq = None
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=20000)
+        meas = probe.record(JointState, '/daq/joint_states', joint_state, depth=20000)
+        diag = probe.record(DiagnosticArray, '/diagnostics', cocpg_status, depth=50)
+        assert change(probe, Transition.TRANSITION_CONFIGURE)[0]
+        assert not change(probe, Transition.TRANSITION_ACTIVATE)[0]  # no measurement
+        assert state(probe) == State.PRIMARY_STATE_INACTIVE
+        probe.wait_for(lambda: any(m and m[0] == b'\x02' and 'no measured joint state' in m[1]
+                                   for _, m in probe.snapshot(diag)), 5.0,
+                       'the ERROR naming the missing measurement')
+        daq = start_node(module='cocpg_ros.daq_node')
+        probe.wait_for(lambda: len(probe.snapshot(meas)) > 1000, 30.0, 'the replay')
+        t_on = time.monotonic()
+        assert change(probe, Transition.TRANSITION_ACTIVATE)[0]
+        time.sleep(2.0)
+        assert change(probe, Transition.TRANSITION_DEACTIVATE)[0]
+        time.sleep(0.5)
+        received = probe.snapshot(ref)
+        measured = probe.snapshot(meas)
+    finally:
+        probe.close()
+        if daq is not None:
+            stop_node(daq)
+        _, err = stop_node(proc)
+    assert proc.returncode == 0 and 'Traceback' not in err, err
+    assert 'activate refused: start_pose measured: no measured joint state' in err, err
+    assert received and received[0][0] >= t_on
+    figures = assert_safe_stream(received, max_gap_s=2.0)
+    print(figures)
+    stamp, _, pos, vel = received[0][1]
+    ns = np.array([m[0] for _, m in measured], dtype=np.int64)
+    i = int(np.searchsorted(ns, stamp, side='right')) - 1
+    diff = np.degrees(np.abs(pos - measured[i][1][2])).max()
+    print(f'first sample {np.degrees(pos).round(3)} deg; latest measured before it '
+          f'{np.degrees(measured[i][1][2]).round(3)} deg, {(stamp - ns[i]) * 1e-6:.2f} ms '
+          f'before: {diff:.3f} deg apart')
+    assert diff <= 0.5 and np.abs(vel).max() < 1e-9, [line for line in err.splitlines()
+                                                      if 'publishing from' in line]
+    assert np.allclose(received[-1][1][2], STANDING, atol=1e-9)  # deactivated: standing
