@@ -8,9 +8,10 @@ parameters, plain and atomic, some in bursts without waiting; names known, read-
 unknown; values of the right and wrong types, NaN, infinities, huge and tiny numbers, empty
 and wrong-length arrays, and parameter types that do not exist.  ``services`` calls
 ``~/perturb``, ``~/reset_phase`` and ``~/enable`` in bursts and in every order of the four
-calls, and sets the ``perturbation`` pulse to huge values in between.  Valid limits are only
-ever narrowed below the defaults, so that the test can check every sample against the
-default limits.  Every request and its answer go to ``FILE.json``; the seed makes the run
+calls, and sets the ``perturbation`` pulse to huge values in between.  Valid limits are
+drawn below the defaults, so that the test can check every sample against the default
+limits; the node takes those that narrow the limits in force and refuses the others (live
+changes may only narrow them, docs/SAFETY.md), so both outcomes are fuzzed.  Every request and its answer go to ``FILE.json``; the seed makes the run
 repeatable.
 """
 

@@ -81,6 +81,14 @@ def test_two_fuzzing_clients_get_reasons_and_the_stream_stays_safe(tmp_path):
         kinds[key] = kinds.get(key, 0) + 1
     print(f'{accepted} accepted, {len(rejected)} rejected; reasons: '
           + '; '.join(f'{k!r} x{n}' for k, n in sorted(kinds.items(), key=lambda x: -x[1])))
+    # Limits: narrowings taken (and braked into), widenings refused as such (issue 14).
+    limits = ('position_limits', 'max_velocity', 'max_acceleration')
+    narrowed = [p for log in logs for e in log if e['kind'] == 'set'
+                for p, r in zip(e['params'], e['results'])
+                if r['successful'] and p['name'] in limits]
+    widened = [r for _, r in rejected if 'may only narrow' in r['reason']]
+    print(f'{len(narrowed)} limit narrowings taken, {len(widened)} widenings refused')
+    assert narrowed and widened
     # The node reported no fault, and its diagnostics kept coming.
     assert levels and all(level != b'\x02' for level, _ in levels), levels
 
