@@ -29,7 +29,8 @@ def test_colcon_build_installs_executables_and_data(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     prefix = tmp_path / 'install' / 'cocpg_ros'
-    for exe in ('cocpg', 'cocpg_node', 'daq_node'):  # where `ros2 run cocpg_ros <exe>` looks
+    # Where `ros2 run cocpg_ros <exe>` looks.
+    for exe in ('cocpg', 'cocpg_node', 'cocpg_lifecycle_node', 'daq_node'):
         assert os.access(prefix / 'lib' / 'cocpg_ros' / exe, os.X_OK), exe
     share = prefix / 'share' / 'cocpg_ros'
     for f in ('package.xml', 'config/cocpg.yaml', 'launch/cocpg.launch.py',
