@@ -11,8 +11,8 @@ and wrong-length arrays, and parameter types that do not exist.  ``services`` ca
 calls, and sets the ``perturbation`` pulse to huge values in between.  Valid limits are
 drawn below the defaults, so that the test can check every sample against the default
 limits; the node takes those that narrow the limits in force and refuses the others (live
-changes may only narrow them, docs/SAFETY.md), so both outcomes are fuzzed.  Every request and its answer go to ``FILE.json``; the seed makes the run
-repeatable.
+changes may only narrow them, docs/SAFETY.md), so both outcomes are fuzzed.  Every request
+and its answer go to ``FILE.json``; the seed makes the run repeatable.
 """
 
 import argparse
