@@ -17,8 +17,10 @@ import numpy as np
 from ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe, start_node, stop_node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+from test_start_pose import started
 
 MODULE = 'cocpg_ros.lifecycle_node'
+STOP_MARGIN_S = 1.0  # cocpg_ros/lifecycle_node.py
 STANDING = np.radians([0.0, 0.0, 2.0, 2.0])
 TRANSITION_S = 1.0  # transition_time of config/cocpg.yaml
 
@@ -98,7 +100,9 @@ def test_it_publishes_only_while_active_and_every_transition_is_smooth():
     assert proc.returncode == 0 and 'Traceback' not in err, err
     print(f"deactivate took {marks['deactivate_s']:.2f} s, shutdown {marks['shutdown_s']:.2f} s")
     for t_stop in (marks['deactivate_s'], marks['shutdown_s']):
-        assert TRANSITION_S - 0.1 < t_stop < TRANSITION_S + 1.0  # the blend, bounded
+        # The blend, bounded: the node waits at most transition_time + STOP_MARGIN_S; the
+        # service round trip adds up to 1 s on this loaded machine.
+        assert TRANSITION_S - 0.1 < t_stop < TRANSITION_S + STOP_MARGIN_S + 1.0
     for on, off in (('on1', 'off1'), ('on2', 'off2')):
         run = stretch(received, marks[on], marks[off] + 0.4)
         figures = assert_safe_stream(run, max_gap_s=2.0)
@@ -150,9 +154,18 @@ def test_measured_start_refuses_to_activate_without_a_measurement_then_starts_th
     ns = np.array([m[0] for _, m in measured], dtype=np.int64)
     i = int(np.searchsorted(ns, stamp, side='right')) - 1
     diff = np.degrees(np.abs(pos - measured[i][1][2])).max()
+    # The measurement the node says it took (its log) is one the probe received too.
+    first_ns, used_ns, logged = started(err)
+    assert abs(first_ns - stamp) < 2000
+    j = int(np.argmin(np.abs(ns - used_ns)))
+    assert abs(ns[j] - used_ns) < 2000
+    used_diff = np.degrees(np.abs(pos - measured[j][1][2])).max()
     print(f'first sample {np.degrees(pos).round(3)} deg; latest measured before it '
           f'{np.degrees(measured[i][1][2]).round(3)} deg, {(stamp - ns[i]) * 1e-6:.2f} ms '
-          f'before: {diff:.3f} deg apart')
-    assert diff <= 0.5 and np.abs(vel).max() < 1e-9, [line for line in err.splitlines()
-                                                      if 'publishing from' in line]
+          f'before: {diff:.3f} deg apart; the node took the one {(stamp - used_ns) * 1e-6:.2f} '
+          f'ms before ({used_diff:.4f} deg apart)')
+    assert used_diff < 1e-3 and np.abs(np.degrees(pos) - logged).max() < 1e-3
+    assert np.abs(vel).max() < 1e-9  # the measured pose at zero speed
+    # It took the latest it had: its age is the delivery latency, under 20 ms even loaded.
+    assert 0 <= stamp - used_ns < 20_000_000
     assert np.allclose(received[-1][1][2], STANDING, atol=1e-9)  # deactivated: standing
