@@ -87,7 +87,11 @@ def check_start(received, measured, err, what):
     print(f'{what}: first sample {np.degrees(pos).round(3)} deg, latest measured '
           f'{np.degrees(meas[2]).round(3)} deg ({age * 1e3:.2f} ms before; the node used the '
           f'one {(first_ns - meas_ns) * 1e-6:.2f} ms before); difference {diff.max():.3f} deg')
-    assert diff.max() <= TOLERANCE_DEG, diff
+    # The node takes the newest measurement it has received; under a load that delays its
+    # delivery by milliseconds the knee (up to 8 rad/s) moves 0.46 deg per ms meanwhile.
+    assert diff.max() <= TOLERANCE_DEG, (
+        f'{diff} deg; the node took a measurement {(first_ns - meas_ns) * 1e-6:.2f} ms older '
+        f'than its first sample, the latest one before it is {age * 1e3:.2f} ms older')
     assert np.abs(np.degrees(pos) - logged).max() < 1e-3  # the pose the node says it took
     assert np.abs(vel).max() < 1e-9  # at zero speed
     figures = assert_safe_stream(run, max_gap_s=2.0)
