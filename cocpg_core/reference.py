@@ -306,6 +306,25 @@ class Reference:
         self._fade = _Fade([w for _, w in keep] + [own], self._transition_ticks)
         self._weights = self._fade.weights()
 
+    def restart(self, pose: Optional[Sequence[float]] = None, walk: bool = True) -> None:
+        """
+        Start again from ``pose`` (rad, default the standing pose) at zero speed.
+
+        The next sample is ``pose`` (clipped into the position limits) with zero velocity;
+        from there the output blends over ``transition_time`` into the gait, which resumes
+        where it paused (``walk``), or into the standing pose.  Clears a fault.
+        """
+        if pose is None:
+            pose = [v * DEG for v in self.standing_pose]
+        self.limiter.reset(pose)
+        start = tuple(p / DEG for p in self.limiter.position)
+        self._sources, self._weights, self._fade = [start], [1.0], None
+        self.enabled = False
+        if walk:
+            self.set_enabled(True)
+        elif start != tuple(self.standing_pose):
+            self._add_source(None)
+
     # -- commands --------------------------------------------------------------------------
 
     def reset_phase(self, phase: float = 0.0) -> None:
@@ -382,7 +401,8 @@ class Reference:
         return {'enabled': self.enabled, 'in_transition': self.in_transition,
                 'omega': self._omega, 'phase': gen.phase(), 'fault': self.fault,
                 'limit_events': self.limit_events, 'limit_active': list(self.limit_active),
-                'guard_events': gen.guard_events, 'integrator_faults': gen.faults}
+                'guard_events': gen.guard_events, 'integrator_faults': gen.faults,
+                'braking': list(self.limiter.braking)}
 
     @property
     def in_transition(self) -> bool:
@@ -420,9 +440,11 @@ class Reference:
             base.append([a + (b - a) * s for a, b in zip(r0, r1)])
         return (w0 + (w1 - w0) * s, base, f0 + (f1 - f0) * s)
 
-    def _angles_deg(self, gen: Optional[Generator]):
+    def _angles_deg(self, gen):
         if gen is None:
             return self.standing_pose
+        if isinstance(gen, tuple):  # a fixed pose (deg): where a restart began
+            return gen
         x1, x2, x3, x4 = gen.state
         mix = self._hmap[0]
         if mix >= 1.0:
@@ -456,7 +478,7 @@ class Reference:
         target = [0.0] * 4
         weights = self._fade.weights() if self._fade else self._weights
         for src, w in zip(self._sources, weights):
-            if src is not None:
+            if isinstance(src, Generator):
                 if src.params.omega != self._omega:
                     src.set_omega(self._omega)
                 if not src.step():

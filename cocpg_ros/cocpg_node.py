@@ -24,9 +24,11 @@ import multiprocessing
 import os
 import sys
 import threading
+import time
 from typing import List, Optional
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
+from cocpg_core.limits import widenings
 from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
@@ -35,6 +37,7 @@ from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
                                    NODE_PARAMS, ordered, PARAMS)
 from cocpg_ros.ros_params import declare_table
+from cocpg_ros.start_pose import START_POSES, StartPose
 from cocpg_ros.sync_wiring import SyncWiring
 from cocpg_ros.worker import init_worker, stop_pool, stop_signals_blocked
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -84,6 +87,14 @@ def _map_config(value, changes: dict, limits) -> MapConfig:
     return cfg
 
 
+# start_pose and allow_widening_limits (issue 14) are rows of the table; both read-only:
+# they decide what may happen live, so nothing live may change them.
+LIMIT_NAMES = ('position_limits', 'max_velocity', 'max_acceleration')
+START_ALIGN_S = 0.5  # s: how long a start may wait for the latest measurement to arrive
+START_SLACK_NS = 100_000  # ns: stamp jitter allowed in that wait
+STANDING_TOLERANCE = 1e-9  # rad: the output is at the standing pose (and 1e-6 rad/s: still)
+
+
 class ConfigError(ValueError):
     """A parameter value the node cannot start with; the message names it."""
 
@@ -99,6 +110,9 @@ def _as_doubles(param: Parameter) -> Parameter:
 
 class CocpgNode(Node):
     """The COCPG generator node; ``**kwargs`` go to ``rclpy.node.Node``."""
+
+    # A managed (lifecycle) node publishes only while active (cocpg_ros/lifecycle_node.py).
+    MANAGED = False
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
@@ -118,6 +132,16 @@ class CocpgNode(Node):
         self._perturbation = cfg['perturbation']
         self._pending = None
         self._sync = SyncWiring(self, self._lock, self._ref, cfg['sync'])
+        # Publishing (issue 14): samples go out only while _publishing; a node that wants to
+        # publish (not managed, or active) and has no start pose yet waits for one.
+        self._start = StartPose(self, self.joint_names, cfg['start_pose'])
+        self._walk_on_start = bool(self.get_parameter('start_enabled').value)
+        self._want_publishing = not self.MANAGED
+        self._publishing = self._want_publishing and not self._start.measured
+        self._start_problem = ''  # why a start is not possible (ERROR on /diagnostics)
+        self._start_kinds_logged = set()
+        self._align_since = None  # when a usable measured pose was first seen (monotonic s)
+        self._start.listen(self._want_publishing and not self._publishing)
         self.add_pre_set_parameters_callback(self._pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._post_set)
@@ -217,10 +241,15 @@ class CocpgNode(Node):
             sync = SyncWiring.config_from(value, self.joint_names_param())
         except ValueError as e:
             raise ConfigError(str(e)) from None
+        start_pose = value('start_pose')
+        if start_pose not in START_POSES:
+            raise ConfigError(f'start_pose must be one of {", ".join(START_POSES)}, got '
+                              f'{start_pose!r}')
         return {'params': params, 'limits': limits, 'transition_time':
                 float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
                 'perturbation': arrays['perturbation'], 'sync': sync,
-                'output_map': _map_config(value, changes, limits)}
+                'output_map': _map_config(value, changes, limits),
+                'start_pose': start_pose}
 
     def joint_names_param(self) -> List[str]:
         """Return the (read-only) joint names."""
@@ -271,7 +300,24 @@ class CocpgNode(Node):
         except ConfigError as e:
             self._pending = None
             return SetParametersResult(successful=False, reason=str(e))
+        wider = self._widened(changes, self._pending['limits'])
+        if wider:
+            self._pending = None
+            return SetParametersResult(successful=False, reason=wider)
         return SetParametersResult(successful=True)
+
+    def _widened(self, changes: dict, limits) -> str:
+        """Return why ``limits`` may not replace those in force live ('' if they may)."""
+        if not any(n in changes for n in LIMIT_NAMES):
+            return ''
+        if self.get_parameter('allow_widening_limits').value:
+            return ''
+        wider = widenings(self._ref.limits, limits)
+        if not wider:
+            return ''
+        return ('live changes may only narrow the limits: ' + '; '.join(wider) + '. Widening '
+                'needs a restart with a params file (or allow_widening_limits: true at start, '
+                'for bench work)')
 
     def _post_set(self, parameters: List[Parameter]) -> None:
         cfg, self._pending = self._pending, None
@@ -290,7 +336,22 @@ class CocpgNode(Node):
 
     # -- services --------------------------------------------------------------------------
 
+    def _refused(self, response) -> bool:
+        """Refuse a command while no samples go out (inactive, waiting); say why."""
+        if self._publishing:
+            return False
+        response.success = False
+        response.message = f'not applied: {self._why_not_publishing()}'
+        return True
+
+    def _why_not_publishing(self) -> str:
+        """Return why the node publishes no samples now."""
+        return ('the node publishes nothing yet: ' + (self._start_problem or
+                                                      'waiting for its start pose'))
+
     def _srv_reset_phase(self, request, response):
+        if self._refused(response):
+            return response
         with self._lock:
             self._ref.reset_phase(0.0)
             enabled = self._ref.enabled
@@ -301,6 +362,8 @@ class CocpgNode(Node):
         return response
 
     def _srv_perturb(self, request, response):
+        if self._refused(response):
+            return response
         with self._lock:
             if not self._ref.enabled:
                 response.success, response.message = False, 'not applied: the gait is disabled'
@@ -316,6 +379,8 @@ class CocpgNode(Node):
         return response
 
     def _srv_enable(self, request, response):
+        if self._refused(response):
+            return response
         response.success, response.message = self.set_walking(request.data)
         return response
 
@@ -368,8 +433,9 @@ class CocpgNode(Node):
     def _nothing_to_blend(self) -> bool:
         # No sample loop, nothing published yet, or sim time with no /clock (the clock
         # stands at 0, so no blend could advance).
-        return (not self._sampler.alive or self._sampler.samples == 0
-                or self.get_clock().now().nanoseconds == 0)
+        # Not publishing (waiting for a start pose, or a managed node inactive): nothing out.
+        return (not self._publishing or not self._sampler.alive
+                or self._sampler.samples == 0 or self.get_clock().now().nanoseconds == 0)
 
     def shutdown_done(self) -> bool:
         """Return True once the blend of :meth:`begin_shutdown` is over (or cannot run)."""
@@ -382,6 +448,97 @@ class CocpgNode(Node):
                 and all(abs(p - q * DEG) < SHUTDOWN_REST_POSE for p, q in
                         zip(ref.position, ref.standing_pose))
                 and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)
+
+    # -- start and stop (issue 14) ---------------------------------------------------------
+
+    def blend_to_standing(self) -> float:
+        """
+        Blend to the standing pose and hold it; return the blend's duration (s).
+
+        The one path of ``~/enable false``, the lifecycle deactivate and the blend-out at
+        shutdown: the output cross-fades over ``transition_time`` within every limit.
+        """
+        self.set_walking(False)
+        return self._ref.transition_time
+
+    def standing_reached(self) -> bool:
+        """Return True once the output stands still at the standing pose (or holds a fault)."""
+        with self._lock:
+            ref = self._ref
+            if ref.fault is not None:
+                return True  # holding with zero speed
+            if ref.enabled or ref.in_transition:
+                return False
+            lim = ref.limits
+            goal = [min(max(v * DEG, lo), hi) for v, lo, hi in
+                    zip(ref.standing_pose, lim.lower, lim.upper)]
+            return (all(abs(p - g) <= STANDING_TOLERANCE for p, g in zip(ref.position, goal))
+                    and all(abs(v) <= 1e3 * STANDING_TOLERANCE for v in ref.velocity))
+
+    def _start_check(self) -> str:
+        """Return why the output cannot start from its start pose now ('' if it can)."""
+        return self._start.pose(self._ref.limits)[1]
+
+    def _try_start(self, stamp_ns: int) -> str:
+        """
+        Start publishing with the sample stamped ``stamp_ns``; return '' or why not yet.
+
+        With ``start_pose: measured`` the latest measurement must be recent and inside
+        the position limits (cocpg_ros/start_pose.py); the reason is logged once per kind
+        and shown as ERROR on /diagnostics until a start succeeds.  The first sample is
+        stamped at or after the measurement it starts from (a loop catching up on samples
+        due in the past waits for its stamps to pass it), and that measurement is the latest
+        one stamped before it (no newer one can be on its way: the sample comes within one
+        measurement interval of it).  The start waits up to ``START_ALIGN_S`` for such a
+        tick (latency under load makes most ticks miss), then starts from the latest
+        measurement anyway (a DAQ on another clock never aligns).
+        """
+        pose, why, stamp = self._start.pose(self._ref.limits)
+        if why:
+            self._start_problem = why
+            self._align_since = None
+            if self._start.kind not in self._start_kinds_logged:  # once per kind
+                self._start_kinds_logged.add(self._start.kind)
+                self.get_logger().error(f'not publishing: {why}')
+            return why
+        if pose is not None:
+            now = time.monotonic()
+            if self._align_since is None:
+                self._align_since = now
+            ahead = stamp > stamp_ns  # a loop catching up, or a DAQ clock ahead of ours
+            behind = stamp_ns - stamp > self._start.interval_ns + START_SLACK_NS
+            if (ahead or behind) and now - self._align_since < START_ALIGN_S:
+                return 'waiting for the latest measurement'
+        with self._lock:
+            self._ref.restart(pose, self._walk_on_start)
+            self._publishing = True
+        self._start_problem = ''
+        self._start_kinds_logged = set()
+        if pose is None:
+            self.get_logger().info('publishing from the standing pose')
+        else:
+            self.get_logger().info(
+                'publishing from the measured pose (' + ', '.join(
+                    f'{n} {p / DEG:.3f}' for n, p in zip(self.joint_names, pose))
+                + f' deg; measurement stamped {stamp * 1e-9:.6f} s, '
+                f'{(stamp_ns - stamp) * 1e-6:.2f} ms before the first sample, stamped '
+                f'{stamp_ns * 1e-9:.6f} s)')
+        return ''
+
+    def _stop_publishing(self, timeout_s: float) -> bool:
+        """Blend to standing, wait for it (at most ``timeout_s``), stop publishing."""
+        t_end = time.monotonic() + timeout_s
+        self.blend_to_standing()
+        while self._publishing and not self.standing_reached() and time.monotonic() < t_end:
+            time.sleep(0.005)
+        reached = self.standing_reached()
+        with self._lock:
+            self._publishing = False
+        if not reached:
+            self.get_logger().warning(f'stopped publishing before standing still (after '
+                                      f'{timeout_s:g} s)')
+        self._start.listen(True)
+        return reached
 
     # -- the loop --------------------------------------------------------------------------
 
@@ -399,6 +556,9 @@ class CocpgNode(Node):
     _fill = None  # the message fields _publish_sample fills in place, set at its first call
 
     def _publish_sample(self, stamp_ns: int):
+        if not self._publishing:
+            if not self._want_publishing or self._try_start(stamp_ns):
+                return
         with self._lock:
             pos, vel = self._ref.tick()
             phase = self._ref.phase
@@ -431,7 +591,12 @@ class CocpgNode(Node):
 
     # -- diagnostics -----------------------------------------------------------------------
 
+    def _listening(self) -> bool:
+        """Return whether the start pose's measurements are needed now (issue 14)."""
+        return self._want_publishing and not self._publishing
+
     def _publish_diagnostics(self):
+        self._start.listen(self._listening())
         loop_level, loop_problems, loop_values = self._sampler.health()
         with self._lock:  # one consistent snapshot; the sample thread writes these
             st = self._ref.status()
@@ -454,6 +619,11 @@ class CocpgNode(Node):
         elif loop_problems:
             level = max(level, loop_level)
             message = '; '.join([message] + loop_problems)
+        if not self._publishing:  # issue 14: not started, waiting or inactive
+            if self._start_problem:
+                level, message = DiagnosticStatus.ERROR, f'not publishing: {self._start_problem}'
+            else:
+                message = f'not publishing: {self._why_not_publishing()}'
         status = DiagnosticStatus(level=level, name=f'{self.get_name()}: reference generator',
                                   message=message, hardware_id=self.get_fully_qualified_name())
         values = dict(loop_values)
@@ -464,6 +634,8 @@ class CocpgNode(Node):
             'integrator_faults': str(st['integrator_faults']),
             'enabled': str(st['enabled']), 'in_transition': str(st['in_transition']),
             'omega_hz': f'{st["omega"]:.4f}', 'phase': f'{st["phase"]:.3f}',
+            'publishing': str(self._publishing), 'start_pose': self._start.mode,
+            'braking': ','.join(j for j, b in zip(JOINTS, st['braking']) if b) or '-',
         })
         values.update(self._sync.diagnostics())
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]

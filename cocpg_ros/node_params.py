@@ -32,6 +32,8 @@ PER_JOINT = 'per joint: ' + ', '.join(JOINTS)
 # Largest perturbation component (model coordinates): the paper's pulse of 45 fits; larger
 # ones only take the model further from the cycle, where the output limits then act.
 MAX_PULSE = 50.0
+# start_pose's values (cocpg_ros/start_pose.py, which checks it has the same).
+START_POSES = ('standing', 'measured')
 
 
 @dataclass(frozen=True)
@@ -168,6 +170,15 @@ NODE_PARAMS: Tuple[NodeParam, ...] = tuple(_model_rows()) + (
               '', 0, 98, read_only=True),
     NodeParam('start_enabled', 'bool', True,
               'start walking (blending in from the standing pose) instead of standing',
+              read_only=True),
+    NodeParam('start_pose', 'string', 'standing',
+              'where the output starts (at start, and at each lifecycle activation): the '
+              'standing pose, or the measured pose on /daq/joint_states (remappable) at zero '
+              'speed; with measured, nothing is published until a recent measurement inside '
+              'position_limits has arrived; ' + ' | '.join(START_POSES), read_only=True),
+    NodeParam('allow_widening_limits', 'bool', False,
+              'let live changes widen position_limits, max_velocity and max_acceleration '
+              '(bench work only); by default live changes may only narrow them',
               read_only=True),
 ) + tuple(_sync_rows()) + tuple(_map_rows())
 

@@ -40,6 +40,8 @@ cocpg:
     publish_forward_command: false                 # also ~/commands (Float64MultiArray)
     start_enabled: true        # blend from the standing pose into the gait at start
     realtime_priority: 0       # SCHED_FIFO priority of the sample thread (0: normal; read-only)
+    start_pose: standing       # or measured: start from the pose on /daq/joint_states (read-only)
+    allow_widening_limits: false  # live limit changes may only narrow (true: bench work; read-only)
 
     # Sync with the wearer (docs/NODE.md, "Sync with the wearer"): lock omega and the phase
     # to the measured hip on /daq/joint_states.  All live; ranges in each descriptor.

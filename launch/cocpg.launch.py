@@ -2,7 +2,7 @@
 Launch the COCPG generator (cocpg_node, node name ``cocpg``) with a params file.
 
 ``ros2 launch cocpg_ros cocpg.launch.py [params_file:=FILE] [sync:=true|false]
-[use_sim_time:=true|false] [namespace:=NS]``
+[use_sim_time:=true|false] [namespace:=NS] [lifecycle:=true [autostart:=true|false]]``
 
 - ``params_file``: the ROS params file (default: the shipped config/cocpg.yaml; ``cocpg fit``
   writes one for a wearer).
@@ -12,6 +12,12 @@ Launch the COCPG generator (cocpg_node, node name ``cocpg``) with a params file.
 - ``namespace``: run the node as ``/NS/cocpg`` (its topics ``/NS/cocpg/reference``, ...) and
   listen for the measured gait on ``/NS/daq/joint_states``; ``/diagnostics`` and ``/clock``
   stay global.  A params file's ``cocpg:`` section still applies.
+- ``lifecycle``: ``true`` runs the managed ``cocpg_lifecycle_node`` instead (same name,
+  parameters, topics and services, plus the lifecycle services).  With ``autostart:=true``
+  (the default) it is configured at once and activated when it reaches ``inactive``; with
+  ``autostart:=false`` it waits unconfigured for ``ros2 lifecycle set /cocpg configure`` and
+  ``... activate``.  An activation refused (``start_pose: measured`` without a usable
+  measurement) leaves it inactive: activate it by hand once the measurement is there.
 
 Stopping: Ctrl-C (or launch's own SIGINT) makes the node blend to the standing pose within
 at most 2 s, publishing all along, then exit 0 (``process has finished cleanly``).
@@ -82,9 +88,35 @@ def generator(context, *args, **kwargs):
     remappings = []
     if ns:  # the measured gait of this namespace (relative: resolved in it)
         remappings = [('/daq/joint_states', 'daq/joint_states')]
+    if boolean(context, 'lifecycle'):
+        return managed(ns, parameters, remappings, boolean(context, 'autostart'))
     return [Node(package='cocpg_ros', executable='cocpg_node', name=NODE_NAME,
                  namespace=ns or None, output='screen', parameters=parameters,
                  remappings=remappings)]
+
+
+def managed(ns: str, parameters, remappings, autostart: bool):
+    """Return cocpg_lifecycle_node as ``cocpg`` and, with ``autostart``, its transitions."""
+    from launch.actions import EmitEvent, RegisterEventHandler
+    from launch.events import matches_action
+    from launch_ros.actions import LifecycleNode
+    from launch_ros.event_handlers import OnStateTransition
+    from launch_ros.events.lifecycle import ChangeState
+    from lifecycle_msgs.msg import Transition
+
+    node = LifecycleNode(package='cocpg_ros', executable='cocpg_lifecycle_node',
+                         name=NODE_NAME, namespace=ns, output='screen',
+                         parameters=parameters, remappings=remappings)
+    if not autostart:
+        return [node]
+
+    def change(transition):
+        return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(node),
+                                           transition_id=transition))
+    activate = RegisterEventHandler(OnStateTransition(
+        target_lifecycle_node=node, start_state='configuring', goal_state='inactive',
+        entities=[change(Transition.TRANSITION_ACTIVATE)]))
+    return [node, activate, change(Transition.TRANSITION_CONFIGURE)]
 
 
 def declare_arguments():
@@ -99,6 +131,11 @@ def declare_arguments():
                               description='follow /clock instead of the system clock'),
         DeclareLaunchArgument('namespace', default_value='', description=(
             'namespace of the nodes and their topics (also the /daq topics); empty: none')),
+        DeclareLaunchArgument('lifecycle', default_value='false', description=(
+            'run cocpg_lifecycle_node (managed: configure, activate) instead of cocpg_node')),
+        DeclareLaunchArgument('autostart', default_value='true', description=(
+            'with lifecycle:=true: configure and activate at once (false: wait for ros2 '
+            'lifecycle set)')),
     ]
 
 

@@ -206,15 +206,21 @@ def test_services_blend_without_jump(node, service):
     else:
         res = probe.call(Trigger, f'/cocpg/{service}', Trigger.Request())
         assert res.success, res.message
+    t_done = time.monotonic()  # the reset happened between t_call and t_done
     time.sleep(3.0)
     samples = _since(node, t_call)
     _assert_no_jump(samples)
     # A blend, not a step: no sample-to-sample change much above what the gait itself makes.
     assert np.all(_max_step(samples) <= 2.5 * normal + 1e-4), (_max_step(samples), normal)
     if service == 'reset_phase':
-        phases = [p for t, p in probe.snapshot(node['phase']) if t >= t_call + 1.2]
-        # Phase 0 right after the blend (transition_time 1 s), then onwards at 0.9 Hz.
-        assert phases and phases[0] < 0.35
+        # Phase 0 at the reset, then onwards at 0.9 Hz: 0.6 s after the call returned, the
+        # phase is 0.9 x the time since the reset (between t_call and t_done), less a little
+        # for delivery.  (On a loaded machine the call itself can take a few 100 ms.)
+        after = [(t, p) for t, p in probe.snapshot(node['phase']) if t >= t_done + 0.6]
+        assert after
+        t, p = after[0]
+        lo, hi = 0.9 * (t - t_done) - 0.1, 0.9 * (t - t_call) + 0.02
+        assert lo <= p <= hi, (p, lo, hi)
 
 
 def test_perturb_rejected_while_disabled(node):
