@@ -38,6 +38,7 @@ class Simulation:
     angles: np.ndarray
     guard_events: int
     faults: int
+    output_map: Optional[MapConfig] = None  # the map of ``angles``; None: the paper's
 
 
 def simulate(params: CocpgParams, duration: float, rate_hz: float,
@@ -90,4 +91,4 @@ def simulate(params: CocpgParams, duration: float, rate_hz: float,
     else:
         angles = joint_angles(states.T, params).T
     return Simulation(params=params, t=t, states=states, angles=angles,
-                      guard_events=gen.guard_events, faults=gen.faults)
+                      guard_events=gen.guard_events, faults=gen.faults, output_map=output_map)

@@ -463,8 +463,10 @@ def _bag_recover(args) -> int:
 def summary(sim) -> str:
     """Return a few lines describing a simulation: ranges, frequency, time ratio, lag."""
     from cocpg_core import analysis
+    out_map = getattr(sim, 'output_map', None)
+    kind = out_map.kind if out_map is not None else 'paper'
     lines = [f'{len(sim.t)} samples over {sim.t[-1]:g} s; guard events {sim.guard_events}, '
-             f'faults {sim.faults}']
+             f'faults {sim.faults}; output map {kind}']
     for j, name in enumerate(JOINTS):
         lines.append(f'  {name:10s} {sim.angles[:, j].min():7.2f} .. '
                      f'{sim.angles[:, j].max():7.2f} deg')

@@ -34,8 +34,15 @@ def plot_simulation(sim, path: str) -> None:
            title='Right hip limit cycle')
     ax.legend(loc='lower left', fontsize='small')
     p = sim.params
-    fig.suptitle(f'COCPG (Fu et al. 2024): omega {p.omega:g} Hz, d11 {p.d11:g}, '
-                 f'd22 {p.d22:g}, p1 {p.p1:g} deg, p3 {p.p3:g} deg, b {p.b:g}')
+    out_map = getattr(sim, 'output_map', None)
+    if out_map is not None and out_map.harmonic:
+        fig.suptitle(f'COCPG (Fu et al. 2024), harmonic output map: omega {p.omega:g} Hz, '
+                     f'b {p.b:g}, coefficients at {out_map.cadence:g} Hz, follow_cadence '
+                     f'{out_map.follow_cadence:g}')
+    else:
+        fig.suptitle(f"COCPG (Fu et al. 2024), the paper's output map: omega {p.omega:g} Hz, "
+                     f'd11 {p.d11:g}, d22 {p.d22:g}, p1 {p.p1:g} deg, p3 {p.p3:g} deg, '
+                     f'b {p.b:g}')
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.tight_layout()
