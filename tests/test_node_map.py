@@ -45,7 +45,7 @@ def _mean_stride(received):
 
 def test_default_is_the_harmonic_population_curve(node):
     t0 = time.monotonic()
-    time.sleep(6.0)
+    time.sleep(9.0)
     got = _mean_stride(_since(node, t0))
     ph = np.arange(200) / 200
     coef = DEFAULT.at(0.9)

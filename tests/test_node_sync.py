@@ -21,7 +21,11 @@ CADENCE = 1.0 / 1.1265  # GaitPrint's stride frequency at speed 1 (bags/.../READ
 def bench():
     """daq_node and cocpg_node (sync off at start) and a probe recording everything."""
     daq = start_node(module='cocpg_ros.daq_node')
-    gen = start_node('--params-file', CONFIG)
+    # The paper's output map: these tests read the generator's phase off the published right
+    # hip's maxima (sync_sim.hip_peaks), which needs a sharp hip peak; the population default
+    # of the harmonic map has a broad, shouldered hip maximum (Schwartz et al. 2008) whose
+    # parabola-timed peak wanders by several per cent of a stride (issue 11's report).
+    gen = start_node('--params-file', CONFIG, '-p', 'output_map:=paper')
     probe = Probe('probe_sync')
     rec = {'ref': probe.record(JointState, '/cocpg/reference', joint_state, depth=5000),
            'meas': probe.record(JointState, '/daq/joint_states', joint_state, depth=5000),
