@@ -242,7 +242,7 @@ def plot_lock(result, path: str, title: str = '') -> None:
     keep = t_r <= t0 + 8.0
     ax.plot(t_r[keep] - t0, ref[keep, 0], 'tab:blue', label='COCPG reference')
     n = lock['strides_to_lock']
-    if n:
+    if n and lock['event_times'][n - 1] - t0 <= 8.0:
         t_lock = float(lock['event_times'][n - 1]) - t0
         ax.axvline(t_lock, color='tab:green', ls='--', label=f'locked (stride {n})')
     ax.set(xlabel='time from the start of the generator (s)', ylabel='right hip flexion (deg)',
