@@ -39,9 +39,10 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'cocpg = cocpg_ros.cli:main',
-            'cocpg_node = cocpg_ros.cocpg_node:main',
-            'daq_node = cocpg_ros.daq_node:main',
+            # Through cocpg_ros.entry: a Ctrl-C during the imports stops cleanly too.
+            'cocpg = cocpg_ros.entry:cocpg',
+            'cocpg_node = cocpg_ros.entry:cocpg_node',
+            'daq_node = cocpg_ros.entry:daq_node',
         ],
     },
 )

@@ -1,0 +1,44 @@
+"""
+The console scripts' entry points (setup.py): a Ctrl-C while Python still imports is a stop too.
+
+``cocpg_node``, ``daq_node`` and ``cocpg`` (what ``ros2 run`` and ``ros2 launch`` start)
+import numpy, rclpy and the node for a second or more, several on a loaded machine; a SIGINT
+or SIGTERM then used to end in a KeyboardInterrupt traceback.  Here the stop handlers
+(:mod:`cocpg_ros.stop_signals`, which imports nothing heavy) are installed first, a signal
+during the imports ends the process with status 0, and the real entry point installs its own.
+"""
+
+import importlib
+
+
+def _run(module: str) -> int:
+    from cocpg_ros.stop_signals import StopRequested, StopSignals
+    early = StopSignals().install()
+    early.interruptible = True
+    try:
+        main = importlib.import_module(module).main
+    except StopRequested:
+        early.ignore_from_now()
+        return 0
+    finally:
+        early.interruptible = False
+    if early.requested:
+        early.ignore_from_now()
+        return 0
+    early.restore()
+    return main()
+
+
+def cocpg_node() -> int:
+    """Run the generator node (its main in cocpg_ros/cocpg_node.py)."""
+    return _run('cocpg_ros.cocpg_node')
+
+
+def daq_node() -> int:
+    """Run the DAQ replay node (its main in cocpg_ros/daq_node.py)."""
+    return _run('cocpg_ros.daq_node')
+
+
+def cocpg() -> int:
+    """Run the cocpg command line (cocpg_ros.cli.main)."""
+    return _run('cocpg_ros.cli')
