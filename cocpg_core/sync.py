@@ -57,6 +57,8 @@ from .params import ParamSpec, SPECS
 # Phase error (strides) within which the sync reports ``locked``; it reports ``tracking``
 # again only beyond twice this (a hysteresis, so that the state does not flip).
 LOCK_TOLERANCE = 0.05
+LEAD_S = 0.5     # s: an event may be this much newer than the generator's last sample
+STARTUP_S = 1.0  # s: the first sample after enabling may take this long (discovery)
 HISTORY_SECONDS = 4.0  # generator phase kept for looking up phase_gen(t_k)
 STATES = ('off', 'acquiring', 'tracking', 'locked', 'free')
 
@@ -230,6 +232,10 @@ class HipEvents:
         self._seg = -1              # index of the bin where the current half-cycle began
         self._since_levels = 0
 
+    def interrupt(self) -> None:
+        """Drop the current half-cycle (after a gap in the data); keep the hip's range."""
+        self._side, self._seg = 0, -1
+
     def set_cadence(self, f: Optional[float]) -> None:
         """Take the window for the hip's range from the cadence estimate ``f`` (Hz)."""
         if f:
@@ -397,6 +403,7 @@ class PhaseSync:
         self._last_good_rx: Optional[float] = None
         self._last_value: Optional[float] = None
         self._same_since: Optional[float] = None
+        self._got_sample = False
         self._reset_estimates()
 
     # -- configuration -------------------------------------------------------------------
@@ -418,6 +425,7 @@ class PhaseSync:
         self._restart_detection()
         self.state, self.reason = 'acquiring', ''
         self._last_stamp = self._last_good_rx = None
+        self._got_sample = False
 
     def stop(self) -> None:
         """Stop: the node hands omega back to its parameter."""
@@ -446,9 +454,23 @@ class PhaseSync:
         self._reset_estimates()
         self._last_value = self._same_since = None
 
-    def _fault(self, why: str, base: Optional[float]) -> Optional[Steer]:
-        """Go free: keep the last cadence estimate, drop any phase correction."""
-        self._restart_detection()
+    def _fault(self, why: str, base: Optional[float], hard: bool = False) -> Optional[Steer]:
+        """
+        Go free: keep the last cadence estimate, drop any phase correction.
+
+        A gap in the data (``hard`` False: dropout, NaN, a frozen value) keeps the hips'
+        ranges, the cadence and the learned places of the events, so that the next
+        half-cycle gives events again; a clock reset (``hard``) forgets everything.
+        """
+        if hard:
+            self._restart_detection()
+        else:
+            for d in self.detectors:
+                d.interrupt()
+            # The tracker runs on at the cadence through the gap; if the wearer has changed
+            # meanwhile, its first events are outliers and restart it.
+            self._last_of, self._pending, self._anchor_t = {}, [], None
+            self._last_value = self._same_since = None
         was_free = self.state == 'free'
         self.state, self.reason = 'free', why
         if was_free:
@@ -474,7 +496,10 @@ class PhaseSync:
             if self.state == 'acquiring' and self._last_good_rx is None:
                 self._last_good_rx = now  # waiting for the first sample counts from here
             return None
-        if now - self._last_good_rx > self.config.timeout:
+        # Before the first sample the subscription may still be being matched (discovery).
+        limit = self.config.timeout if self._got_sample else max(self.config.timeout,
+                                                                 STARTUP_S)
+        if now - self._last_good_rx > limit:
             self.counters['dropouts'] += 1
             return self._fault(f'no valid measurement for {now - self._last_good_rx:.2f} s '
                                f'(sync.timeout {self.config.timeout:g} s)', omega_now)
@@ -513,7 +538,7 @@ class PhaseSync:
         if last is not None and stamp < last - 1e-6:
             self.counters['clock_resets'] += 1
             steer = self._fault(f'measurement clock jumped back by {last - stamp:.3f} s',
-                                omega_now)
+                                omega_now, hard=True)
             self._last_good_rx = now
             return steer, []
         if value == self._last_value:
@@ -535,6 +560,7 @@ class PhaseSync:
             steer = self._fault(f'measurement gap of {now - self._last_good_rx:.2f} s',
                                 omega_now)
         self._last_good_rx = now
+        self._got_sample = True
         events = [(t, (0, k)) for t, k in self.detectors[0].feed(stamp, value)]
         if c.both_hips and other is not None and math.isfinite(other):
             events += [(t, (1, k)) for t, k in self.detectors[1].feed(stamp, other)]
@@ -671,12 +697,20 @@ class PhaseSync:
         self._phi_t = t_k
         phase_k = history.at(t_k)
         latest = history.latest()
+        if phase_k is None and latest is not None and 0.0 <= t_k - latest[0] < LEAD_S:
+            # An event newer than the generator's last sample (its thread runs late): the
+            # generator's phase then, at its omega.
+            phase_k = (latest[1] + latest[2] * (t_k - latest[0])) % 1.0
         if phase_k is None or latest is None:
             self.counters['stamp_mismatches'] += 1
+            was_free = self.state == 'free'
             self.state, self.reason = 'free', (
                 'measurement stamps do not match the generator clock (event at '
                 f'{t_k:.3f} s, generator at {latest[0] if latest else float("nan"):.3f} s)')
-            return None
+            if was_free:
+                return None
+            return Steer(self._base(latest[2] if latest else None), 0.0,
+                         c.max_phase_correction)
         e_k = wrap(phase_k - self._phi - c.phase_offset)
         self.phase_error = e_k
         if key == (0, 'top') or self.last_event is None:
@@ -699,6 +733,8 @@ class PhaseSync:
         up = c.max_phase_correction
         if self._acquired:
             return Steer(base, -c.phase_gain * e, up)
+        if abs(e) <= 2.0 * self.lock_tolerance:  # near already (a re-lock): the whole debt
+            return Steer(base, -e, up)
         # Acquiring: a lead is waited out; a lag is caught up at +up or, when waiting for
         # the next stride is quicker (lag > up / (up + down)), waited out too.
         down = max(c.acquire_slowdown, up)

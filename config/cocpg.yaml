@@ -43,13 +43,16 @@ cocpg:
     # Sync with the wearer (docs/NODE.md, "Sync with the wearer"): lock omega and the phase
     # to the measured hip on /daq/joint_states.  All live; ranges in each descriptor.
     sync.enabled: false            # follow the wearer (true) or run at omega (false)
-    sync.joint: right_hip          # driving joint: right_hip or left_hip (its max flexion)
+    sync.joint: right_hip          # anchor hip: right_hip or left_hip (its max flexion)
+    sync.both_hips: true           # gait events from both hips (8 per stride), not 4
     sync.timeout: 0.2              # s without a valid (or with a frozen) sample: run free
-    sync.frequency_gain: 1.0       # share of the stride-frequency error removed per stride
-    sync.phase_gain: 1.0           # share of the phase error removed after each gait event
+    sync.frequency_gain: 0.03      # beta of the cadence tracker, per gait event
+    sync.phase_gain: 0.25          # share of the phase error paid after each gait event
     sync.omega_min: 0.3            # Hz, lowest frequency the sync may set
     sync.omega_max: 2.0            # Hz, highest
     sync.max_omega_rate: 2.0       # Hz/s, largest rate of change of omega under sync
-    sync.max_phase_correction: 0.4  # largest temporary frequency offset, share of omega
+    sync.max_phase_correction: 0.1  # omega within +-this share of the cadence estimate
+    sync.acquire_slowdown: 0.5     # until the first lock: slow down by up to this share
+    sync.event_gate: 0.15          # strides: an event this far from the estimate is an outlier
     sync.phase_offset: 0.0         # strides: generator phase wanted at the hip maximum
-    sync.hysteresis: 4.0           # deg: swing that confirms a hip maximum
+    sync.hysteresis: 4.0           # deg: band of the Schmitt trigger on each hip's midline
