@@ -7,7 +7,8 @@ uniform in 0.95..1.05); hip maxima flattened (the top 20 % of each hip's range a
 its slope); 1 deg of white noise; the left leg offset by 10 deg; a speed ramp 0.8 -> 1.2 over
 10 s; all of it at 1.2) and each repeat: ``daq_node`` replays the (degraded) recording, 1 kHz,
 default sensor noise, and ``cocpg_node`` (config/cocpg.yaml, plus ``--params``) runs as its own
-process; this script records ``/cocpg/reference``, ``/daq/joint_states``, ``/cocpg/sync`` and
+process (with ``--code``, that checkout's config/cocpg.yaml); this script records
+``/cocpg/reference``, ``/daq/joint_states``, ``/cocpg/sync`` and
 the diagnostics with an in-process rclpy node, restarts the replay (``/daq/restart``, whose
 answer gives the stamp of recording time 0), enables ``sync.enabled`` live at ``ENABLE_AT`` s
 (the generator has walked at its own omega from its own phase until then) and stops at
@@ -240,7 +241,8 @@ def run_node(rec, cond, bag, speed, duration, params, code):
     daq = subprocess.Popen([sys.executable, '-m', 'cocpg_ros.daq_node', '--ros-args', '-p',
                             f'bag:={bag}', '-p', f'speed:={speed}'], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    gen_args = ['--params-file', CONFIG] + (['--params-file', params] if params else [])
+    config = os.path.join(os.path.abspath(code), 'config', 'cocpg.yaml') if code else CONFIG
+    gen_args = ['--params-file', config] + (['--params-file', params] if params else [])
     gen = subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cocpg_node', '--ros-args']
                            + gen_args, env=env, stdout=subprocess.DEVNULL,
                            stderr=subprocess.PIPE, text=True)
@@ -320,6 +322,14 @@ def figures(run, cond, duration):
                             for j in range(4)])
     res['rms_deg'] = float(np.sqrt(np.mean(np.degrees(run['ref'][m] - meas) ** 2)))
     res['load'] = run['load']
+    # Self-check of the mapping from run time to the recording (which places the heel
+    # strikes): the measured right hip against the recording there, deg RMS.
+    tm = run['t_meas'][::50]
+    end = cond.t[-1]
+    tau = np.array([cond.replay.tau(x) for x in tm]) % end
+    want = np.interp(tau, cond.t, cond.angles[:, 0])
+    res['map_check_deg'] = float(np.sqrt(np.mean((np.degrees(run['meas'][::50, 0]) - want)
+                                                 ** 2)))
     if run.get('diag'):
         last = run['diag'][-1]
         for key in ('clock_reanchors', 'sync_dropouts', 'sync_rejected_events'):

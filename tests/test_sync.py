@@ -6,10 +6,10 @@ import os
 from cocpg_core.params import CocpgParams
 from cocpg_core.reference import DEFAULT_LIMITS, Reference
 from cocpg_core.sync import HipEvents, KINDS, STATES, SyncConfig, wrap
-from cocpg_core.sync_sim import (add_noise, CONDITIONS, degrade, evaluate, Fault,
-                                 flatten_maxima, heel_strikes, hip_peaks, phase_errors, Replay,
-                                 rp_speed, run_times, simulate, speeds_of, stride_frequency,
-                                 strides_to_lock, sync_figures)
+from cocpg_core.sync_sim import (add_noise, CONDITIONS, cycle_stream, degrade, evaluate,
+                                 Fault, flatten_maxima, heel_strikes, hip_peaks, phase_errors,
+                                 read_fda_children, Replay, rp_speed, run_times, simulate,
+                                 speeds_of, stride_frequency, strides_to_lock, sync_figures)
 from cocpg_ros.gait_io import read_bag
 from conftest import ROOT
 import numpy as np
@@ -226,3 +226,24 @@ def test_steer_omega_rejects_values_that_are_not_finite():
 
 def test_wrap_keeps_phase_errors_in_half_a_stride():
     assert wrap(0.75) == -0.25 and wrap(-0.5) == -0.5 and wrap(0.49) == pytest.approx(0.49)
+
+
+@pytest.mark.parametrize('boy', ['boy1', 'boy7'])
+def test_held_out_wearers_fda_children_stay_within_3_percent_at_the_heel_strikes(boy):
+    # Not designed on: one child's cycle (Olshen et al. 1989, via the R package fda) played
+    # as 30 strides with 5 % stride jitter and 1 deg of noise.
+    boys = read_fda_children('/work/shared/gait-data/fda-children/'
+                             'gait_hip_knee_boys01-20.csv')
+    x, hip, knee = boys[boy]
+    t, angles, contacts = cycle_stream(x, hip, knee, 1.0, 30, jitter=0.05, seed=1)
+    angles = add_noise(angles, 1.0, seed=1)
+    replay = Replay(t, angles, [(0.0, 1.0)])
+    out = simulate(replay, 24.0, sync_from=SYNC_FROM, start_phase=0.37)
+    f = stride_frequency(t, contacts)
+    res = sync_figures(out['t'], out['ref'], run_times(replay, heel_strikes(t, contacts), 24.0),
+                       lambda q: f + 0.0 * np.asarray(q), out['t'], out['omega'], SYNC_FROM,
+                       SYNC_FROM + 6.0, out['t'], out['limit_events'])
+    assert res['heel_phase_rms_pct'] <= 3.0, res      # seen 2.1-2.4 %
+    assert res['omega_sd_pct'] <= 3.5, res            # seen 3.0-3.2 % (jitter alone: 2.9 %)
+    assert res['omega_steady_max_ratio'] <= 1.10, res
+    assert res['limit_events_steady'] == 0, res
