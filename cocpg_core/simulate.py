@@ -68,17 +68,43 @@ def simulate(params: CocpgParams, duration: float, rate_hz: float,
     gen = Generator(params, rate_hz, state=initial_state)
     n = int(round(duration * gen.rate_hz)) + 1
     pulses = sorted((float(tp), check_state(d, 'perturbation')) for tp, d in perturbations)
-    states = np.empty((n, 4))
     t = np.arange(n) / gen.rate_hz
     report = max(n // 10, 1) if progress and n > 200000 else 0
+    # Generator.step's integration, inlined (issue 16: a third of the per-sample cost was
+    # the call and the gait-phase counter, which a simulation does not output): the same
+    # guarded RK4 step, sub-steps, fault and guard counting, so the states are the node's
+    # bit for bit (tests/test_model.py::test_simulate_steps_exactly_as_the_generator).
+    step, h, substeps = gen._step, gen.h, gen.substeps
+    states = [None] * n
+    x1, x2, x3, x4 = gen.state
+    guard_events = faults = 0
+    half = 0.5 / gen.rate_hz
+    next_pulse = pulses[0][0] if pulses else float('inf')
+    times = t.tolist()
     for i in range(n):
-        while pulses and pulses[0][0] <= t[i] + 0.5 / gen.rate_hz:
-            gen.perturb(pulses.pop(0)[1])
-        states[i] = gen.state
+        if next_pulse <= times[i] + half:
+            gen.state = (x1, x2, x3, x4)
+            while pulses and pulses[0][0] <= times[i] + half:
+                gen.perturb(pulses.pop(0)[1])
+            x1, x2, x3, x4 = gen.state
+            next_pulse = pulses[0][0] if pulses else float('inf')
+        states[i] = (x1, x2, x3, x4)
         if i + 1 < n:
-            gen.step()
+            y1, y2, y3, y4 = x1, x2, x3, x4
+            guarded = False
+            for _ in range(substeps):
+                y1, y2, y3, y4, taken = step(y1, y2, y3, y4, h)
+                if taken == 0.0:
+                    break
+                guarded = guarded or taken != h
+            if taken == 0.0:
+                faults += 1  # the state is kept, as Generator.step keeps it
+            else:
+                x1, x2, x3, x4 = y1, y2, y3, y4
+                guard_events += guarded
         if report and (i + 1) % report == 0:
             print(f'simulated {t[i]:.1f} of {duration:g} s', file=sys.stderr, flush=True)
+    states = np.array(states, dtype=float).reshape(n, 4)
     angles = joint_angles(states.T, params).T
     return Simulation(params=params, t=t, states=states, angles=angles,
-                      guard_events=gen.guard_events, faults=gen.faults)
+                      guard_events=guard_events, faults=faults)

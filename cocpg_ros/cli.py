@@ -16,6 +16,7 @@ from cocpg_ros.params_file import load_model_parameters, ParamsFileError
 
 JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 CSV_HEADER = ('time',) + JOINTS + ('x1', 'x2', 'x3', 'x4')
+CSV_CHUNK = 10000  # rows of the simulate CSV formatted per write
 # Options whose value may begin with '-' (a negative number): argparse would otherwise
 # take "-14,152,10,90" for an option.  "--opt -14,..." is rewritten to "--opt=-14,...".
 _VALUE_OPTIONS = ('--initial-state', '--perturb', '--set', '--duration', '--rate',
@@ -286,6 +287,7 @@ def _reproduce(args) -> int:
 
 
 def _simulate(args) -> int:
+    import numpy as np
     from cocpg_core.generator import check_state
     from cocpg_core.simulate import simulate
     params = build_params(args.params_file, args.set)
@@ -320,11 +322,13 @@ def _simulate(args) -> int:
                    perturbations=pulses, progress=True)
     try:
         with open(args.output, 'w', newline='', encoding='utf-8') as f:
-            w = csv.writer(f)
-            w.writerow(CSV_HEADER)
-            for t, ang, st in zip(sim.t, sim.angles, sim.states):
-                w.writerow([f'{t:.6f}'] + [f'{v:.6f}' for v in ang]
-                           + [f'{v:.9g}' for v in st])
+            csv.writer(f).writerow(CSV_HEADER)
+            # The rows as csv.writer wrote them (comma, CRLF, numbers never quoted), formatted
+            # in one operation per row from Python floats: a third of csv.writer's cost.
+            fmt = ','.join(['%.6f'] * 5 + ['%.9g'] * 4) + '\r\n'
+            rows = np.column_stack([sim.t, sim.angles, sim.states]).tolist()
+            for start in range(0, len(rows), CSV_CHUNK):
+                f.write(''.join([fmt % tuple(r) for r in rows[start:start + CSV_CHUNK]]))
     except OSError as e:
         raise UsageError(f'cannot write {args.output}: {e.strerror}') from None
     print(summary(sim))

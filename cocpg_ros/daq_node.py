@@ -15,6 +15,7 @@ damaged, empty, of the wrong type or without the joints stops the node at once w
 message naming the file and what is wrong (exit status 1).
 """
 
+import bisect
 import math
 import os
 import sys
@@ -34,6 +35,7 @@ from std_srvs.srv import Trigger
 NODE_NAME = 'daq'
 LIVE = ('loop', 'speed', 'start_offset', 'latency', 'noise_std', 'pot_gain', 'pot_offset')
 DEFAULT_BAG = 'gaitprint_healthy_young'
+NOISE_BLOCK = 256  # samples of noise drawn at once by SensorChain.measure_into
 
 
 def default_bag() -> str:
@@ -65,6 +67,8 @@ class SensorChain:
         self.lsb = (self.vmax - self.vmin) / (2 ** int(bits) - 1)
         self.noise_std = float(noise_std)
         self.rng = np.random.default_rng(seed)
+        self._noise = None  # noise drawn ahead for measure_into, and where it is used up to
+        self._noise_at = 0
 
     def angle_range(self):
         """Return the angles (rad) the ADC can represent without clipping."""
@@ -78,6 +82,33 @@ class SensorChain:
         v = np.clip(v, self.vmin, self.vmax)
         code = np.round((v - self.vmin) / self.lsb)
         return (self.vmin + code * self.lsb - self.offset) / self.gain
+
+    def measure_into(self, angles, out) -> None:
+        """
+        Write what the chain reports for ``angles`` (a few floats, rad) into ``out``.
+
+        The same arithmetic as :meth:`measure` in plain floats (no numpy call per sample:
+        a fifth of its cost for 4 joints), and the same noise: drawn from ``rng`` in blocks
+        of ``NOISE_BLOCK`` samples, which numpy's generator fills in the same order as one
+        draw per sample (``test_daq_node``: bit for bit equal).
+        """
+        n = len(angles)
+        noise = None
+        if self.noise_std > 0.0:
+            block = self._noise
+            if block is None or self._noise_at + n > len(block):
+                block = self._noise = self.rng.normal(
+                    0.0, self.noise_std, NOISE_BLOCK * n).tolist()
+                self._noise_at = 0
+            noise, at = block, self._noise_at
+            self._noise_at = at + n
+        offset, gain, vmin, vmax, lsb = self.offset, self.gain, self.vmin, self.vmax, self.lsb
+        for j in range(n):
+            v = offset + gain * angles[j]
+            if noise is not None:
+                v = v + noise[at + j]
+            v = vmax if v > vmax else (vmin if v < vmin else v)
+            out[j] = (vmin + round((v - vmin) / lsb) * lsb - offset) / gain
 
 
 class DaqNode(Node):
@@ -127,6 +158,14 @@ class DaqNode(Node):
         self._t = self.rec.t
         self._rad = rad
         self._contacts = self.rec.contacts
+        # The sample path works on plain Python lists (issue 16): a numpy call on 4 numbers
+        # costs more than the arithmetic.
+        self._t_list = self._t.tolist()
+        self._rad_rows = [tuple(r) for r in rad.tolist()]
+        self._contact_rows = (None if self._contacts is None else
+                              [(int(a), int(b)) for a, b in self._contacts.tolist()])
+        self._i = 0  # interval of the last sample: the next is almost always in it or after
+        self._true = [0.0] * len(self.joint_names)
         self._lock = threading.Lock()
         self._start_ns = None  # stamp at which the replay (re)started or the speed changed
         self._tau0 = 0.0  # recording time (s) shown at _start_ns, latency aside
@@ -193,6 +232,8 @@ class DaqNode(Node):
         tau = self._tau0 + lv['speed'] * ((stamp_ns - self._start_ns) * 1e-9 - lv['latency'])
         return max(tau, 0.0)
 
+    _fill = None  # the message fields _publish_sample fills in place, set at its first call
+
     def _publish_sample(self, stamp_ns: int):
         with self._lock:
             if self._start_ns is None:  # start, or ~/restart: this sample is the first
@@ -209,16 +250,28 @@ class DaqNode(Node):
                         self.get_logger().info('end of the recording (loop is false)')
                     return
                 tau %= end
-        i = int(np.searchsorted(self._t, tau, side='right')) - 1
-        i = min(max(i, 0), len(self._t) - 2)
-        w = (tau - self._t[i]) / (self._t[i + 1] - self._t[i])
-        true = (1.0 - w) * self._rad[i] + w * self._rad[i + 1]
-        msg = self._msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        msg.position = self.chain.measure(true).tolist()
-        self._pub.publish(msg)
+        t = self._t_list
+        i = self._i
+        if not t[i] <= tau < t[i + 1]:
+            i = self._i = min(max(bisect.bisect_right(t, tau) - 1, 0), len(t) - 2)
+        t_i = t[i]
+        w = (tau - t_i) / (t[i + 1] - t_i)
+        r0, r1 = self._rad_rows[i], self._rad_rows[i + 1]
+        true = self._true
+        for j in range(len(true)):
+            true[j] = (1.0 - w) * r0[j] + w * r1[j]
+        # Filled in place: the stamp and the elements of the message's own arrays.
+        fill = self._fill
+        if fill is None:
+            self._msg.position = [0.0] * len(true)
+            self._cmsg.data = [0, 0]
+            fill = self._fill = (self._msg.header.stamp, self._msg.position, self._cmsg.data)
+        stamp, position, contact = fill
+        stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        self.chain.measure_into(true, position)
+        self._pub.publish(self._msg)
         if self._pub_contact is not None:
-            self._cmsg.data = [int(v) for v in self._contacts[i]]  # zero-order hold
+            contact[0], contact[1] = self._contact_rows[i]  # zero-order hold
             self._pub_contact.publish(self._cmsg)
 
     def _srv_restart(self, request, response):

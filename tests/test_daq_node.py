@@ -157,3 +157,18 @@ def test_a_live_speed_change_continues_the_replay_without_a_jump():
         tau = np.where(stamps < switch, stamps, switch + 1.2 * (stamps - switch))
         best = min(best, np.abs(np.interp(tau, rec.t, hip) - got).max())
     assert best <= 0.5 * LSB_RAD + 1e-9, best
+
+
+@pytest.mark.parametrize('noise_std', [0.0, 0.001, 0.5])
+def test_the_per_sample_sensor_chain_is_the_array_one_bit_for_bit(noise_std):
+    from cocpg_ros.daq_node import NOISE_BLOCK, SensorChain
+    rng = np.random.default_rng(7)
+    # Angles across the ADC range and beyond it (clipping), 3 noise blocks and a bit.
+    angles = rng.uniform(-8.0, 8.0, (3 * NOISE_BLOCK + 17, 4))
+    a = SensorChain(1.6, 0.2, 16, -10.0, 10.0, noise_std, seed=3)
+    b = SensorChain(1.6, 0.2, 16, -10.0, 10.0, noise_std, seed=3)
+    out = [0.0] * 4
+    for row in angles:
+        want = a.measure(row)
+        b.measure_into(row.tolist(), out)
+        assert np.array_equal(np.array(out), want)
