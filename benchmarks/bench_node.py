@@ -67,6 +67,8 @@ CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
 NODE_TOPIC = '/cocpg/reference'
 BASELINE_NAME = 'bench_baseline'
 BASELINE_TOPIC = f'/{BASELINE_NAME}/reference'
+DAQ_TOPIC = '/daq/joint_states'
+OLD_TREE = ['']  # --old-tree
 JOINT_NAMES = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
 PUB_DEPTH = 10            # publisher history, as the node's (reliable, keep last)
 SUB_DEPTH = 1000          # subscriber history: a slow callback should not drop samples
@@ -136,8 +138,8 @@ def run_subscriber(out_dir, topic):
         t = time.time()
         for status in msg.status:
             values = {kv.key: kv.value for kv in status.values}
-            if all(k in values for k in DIAG_KEYS):
-                diag.append([t] + [float(values[k]) for k in DIAG_KEYS])
+            if 'tick_lateness_p99_us' in values:  # daq_node has no achieved_rate_hz: NaN
+                diag.append([t] + [float(values.get(k, 'nan')) for k in DIAG_KEYS])
 
     qos = QoSProfile(depth=SUB_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
     node.create_subscription(JointState, topic, on_ref, qos)
@@ -256,25 +258,36 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=()):
 
     """
     out = os.path.join(tmp, f'{kind}_{rate_hz}')
+    n = 1
+    while os.path.exists(out):  # repeats
+        n += 1
+        out = os.path.join(tmp, f'{kind}_{rate_hz}_{n}')
     os.makedirs(out)
     env = child_env()
     me = os.path.abspath(__file__)
-    topic = NODE_TOPIC if kind == 'cocpg' else BASELINE_TOPIC
+    topic = {'cocpg': NODE_TOPIC, 'old': NODE_TOPIC, 'daq': DAQ_TOPIC}.get(kind, BASELINE_TOPIC)
     sub_log = os.path.join(out, 'subscriber.log')
     pub_log = os.path.join(out, f'{kind}.log')
     with open(sub_log, 'w') as f:
         sub = subprocess.Popen([sys.executable, me, '--role', 'subscriber', '--out', out,
                                 '--topic', topic], env=env, cwd=ROOT, stdout=f,
                                stderr=subprocess.STDOUT)
-    if kind == 'cocpg':
+    pub_env = env
+    if kind == 'old':  # cocpg_node of another source tree (--old-tree), same params file
+        pub_env = dict(env, PYTHONPATH=OLD_TREE[0])
+    if kind in ('cocpg', 'old'):
         cmd = [sys.executable, '-m', 'cocpg_ros.cocpg_node', '--ros-args', '--params-file',
                CONFIG, '-p', f'rate_hz:={rate_hz}']
         for p in node_params:
             cmd += ['-p', p]
+    elif kind == 'daq':
+        cmd = [sys.executable, '-m', 'cocpg_ros.daq_node', '--ros-args', '-p',
+               f'rate_hz:={rate_hz}']
     else:
         cmd = [sys.executable, me, '--role', 'baseline', '--rate', str(rate_hz), '--out', out]
     with open(pub_log, 'w') as f:
-        pub = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
+        pub = subprocess.Popen(cmd, env=pub_env, cwd=ROOT if kind != 'old' else OLD_TREE[0],
+                               stdout=f, stderr=subprocess.STDOUT)
     try:
         progress(f'{kind} at {rate_hz} Hz: started (pid {pub.pid}), subscriber pid {sub.pid}; '
                  'waiting for the first message')
@@ -412,6 +425,35 @@ def cell(m, label, key, spec):
     return f'{m["reanchors"]} / {m["loop_errors"]}'
 
 
+def print_repeats(trials, args):
+    """Print every trial's CPU, loss and lateness, and the ratios of the medians."""
+    names = {'cocpg': 'cocpg_node', 'baseline': 'bare rclpy timer', 'daq': 'daq_node',
+             'old': 'cocpg_node before issue 16'}
+    print(f'{args.repeats} alternating repeats of {args.duration:g} s per configuration.')
+    print()
+    print('| Configuration | CPU per trial (% of one core) | CPU median | lost per trial | '
+          'node p99 lateness per trial (us) | load average per trial |')
+    print('|---|---|---:|---|---|---|')
+    med = {}
+    for (kind, rate), ms in trials.items():
+        cpu = [m['cpu'] for m in ms]
+        med[kind, rate] = float(np.median(cpu))
+        print(f'| {names[kind]} {rate} Hz | {", ".join(f"{c:.1f}" for c in cpu)} | '
+              f'{med[kind, rate]:.1f} | {", ".join(str(m["lost"]) for m in ms)} | '
+              f'{", ".join(fmt(m["late_p99"], ".0f") for m in ms)} | '
+              f'{", ".join(format(m["load"], ".2f") for m in ms)} |')
+    print()
+    for rate in args.rates:
+        for kind in ('cocpg', 'daq', 'old'):
+            if (kind, rate) in med and ('baseline', rate) in med:
+                print(f'- CPU {names[kind]} / bare timer at {rate} Hz (medians): '
+                      f'{med[kind, rate] / med["baseline", rate]:.2f}')
+        if ('old', rate) in med and ('cocpg', rate) in med:
+            print(f'- CPU cocpg_node / cocpg_node before issue 16 at {rate} Hz (medians): '
+                  f'{med["cocpg", rate] / med["old", rate]:.2f}')
+    print()
+
+
 def main(argv=None):
     """
     Parse the command line and run the role it names (by default the whole benchmark).
@@ -440,6 +482,16 @@ def main(argv=None):
     parser.add_argument('--node-param', action='append', default=[], metavar='NAME:=VALUE',
                         help='extra parameter for cocpg_node, e.g. realtime_priority:=80; '
                         'repeatable')
+    parser.add_argument('--repeats', type=int, default=1,
+                        help='measure every configuration this often, alternating the order '
+                        '(each repeat flips it); ratios are of the medians')
+    parser.add_argument('--kinds', nargs='+', default=['cocpg', 'baseline'],
+                        choices=('cocpg', 'baseline', 'daq', 'old'),
+                        help='what to measure: cocpg_node, the bare timer, daq_node, and '
+                        '"old": cocpg_node from --old-tree')
+    parser.add_argument('--old-tree', metavar='DIR', default='',
+                        help='a source tree of an earlier cocpg_node (e.g. from git archive '
+                        'of a commit) for --kinds old')
     parser.add_argument('--role', choices=('main', 'subscriber', 'baseline'), default='main',
                         help=argparse.SUPPRESS)
     parser.add_argument('--out', help=argparse.SUPPRESS)
@@ -451,21 +503,29 @@ def main(argv=None):
     if args.role == 'baseline':
         return run_baseline(args.rate, args.out)
 
+    OLD_TREE[0] = os.path.abspath(args.old_tree) if args.old_tree else ''
+    if 'old' in args.kinds and not OLD_TREE[0]:
+        parser.error('--kinds old needs --old-tree DIR')
     started, started_at = time.monotonic(), time.strftime('%a %b %d %H:%M %Z %Y')
     results = {}
     with tempfile.TemporaryDirectory(prefix='bench_node_') as tmp:
         if args.keep:
             tmp = args.keep
             os.makedirs(tmp, exist_ok=True)
-        for rate in args.rates:
-            for kind in ('cocpg', 'baseline'):
-                results[kind, rate] = analyse(
-                    measure(kind, rate, args.duration, args.warmup, tmp,
-                            args.node_param if kind == 'cocpg' else ()), rate)
-                m = results[kind, rate]
-                progress(f'{kind} at {rate} Hz: {m["recv_rate"]:.2f} Hz received, '
-                         f'{m["lost"]} lost, delay p99 {m["delay_p99"]:.0f} us, '
-                         f'CPU {m["cpu"]:.1f} %')
+        trials = {}
+        for r in range(args.repeats):
+            for rate in args.rates:
+                order = list(args.kinds) if r % 2 == 0 else list(reversed(args.kinds))
+                for kind in order:
+                    results[kind, rate] = analyse(
+                        measure(kind, rate, args.duration, args.warmup, tmp,
+                                args.node_param if kind == 'cocpg' else ()), rate)
+                    m = results[kind, rate]
+                    m['load'] = os.getloadavg()[0]
+                    trials.setdefault((kind, rate), []).append(m)
+                    progress(f'{kind} at {rate} Hz: {m["recv_rate"]:.2f} Hz received, '
+                             f'{m["lost"]} lost, delay p99 {m["delay_p99"]:.0f} us, '
+                             f'CPU {m["cpu"]:.1f} %, load {m["load"]:.2f}')
 
     print('## Node: rate, lateness and CPU')
     print()
@@ -475,26 +535,32 @@ def main(argv=None):
           f'{os.environ.get("ROS_DOMAIN_ID", "0 (unset)")}; window {args.duration:g} s per '
           f'configuration after a {args.warmup:g} s warm-up.')
     print()
-    cols = [(kind, rate) for rate in args.rates for kind in ('cocpg', 'baseline')]
-    names = {'cocpg': 'cocpg_node', 'baseline': 'baseline timer'}
+    if args.repeats > 1 or 'daq' in args.kinds:
+        print_repeats(trials, args)
+        print('The last repeat in full:')
+        print()
+    cols = [(kind, rate) for rate in args.rates for kind in args.kinds]
+    names = {'cocpg': 'cocpg_node', 'baseline': 'baseline timer', 'daq': 'daq_node',
+             'old': 'cocpg_node before'}
     print('| Metric | ' + ' | '.join(f'{names[k]} {r / 1000:g} kHz' for k, r in cols) + ' |')
     print('|---|' + '---:|' * len(cols))
     for label, key, spec in ROWS:
         print(f'| {label} | ' + ' | '.join(cell(results[c], label, key, spec) for c in cols)
               + ' |')
     print()
-    print('| Ratio cocpg_node / baseline | ' + ' | '.join(f'{r / 1000:g} kHz' for r in args.rates)
-          + ' |')
-    print('|---|' + '---:|' * len(args.rates))
-    for label, key, spec in (('Received rate', 'recv_rate', '.4f'), ('CPU', 'cpu', '.2f'),
-                             ('Receive delay p99', 'delay_p99', '.2f')):
-        print(f'| {label} | ' + ' | '.join(
-            fmt(results['cocpg', r][key] / results['baseline', r][key], spec)
-            for r in args.rates) + ' |')
-    print()
+    if 'cocpg' in args.kinds and 'baseline' in args.kinds:
+        heads = ' | '.join(f'{r / 1000:g} kHz' for r in args.rates)
+        print(f'| Ratio cocpg_node / baseline | {heads} |')
+        print('|---|' + '---:|' * len(args.rates))
+        for label, key, spec in (('Received rate', 'recv_rate', '.4f'), ('CPU', 'cpu', '.2f'),
+                                 ('Receive delay p99', 'delay_p99', '.2f')):
+            print(f'| {label} | ' + ' | '.join(
+                fmt(results['cocpg', r][key] / results['baseline', r][key], spec)
+                for r in args.rates) + ' |')
+        print()
 
     ok = True
-    if 1000 in args.rates:
+    if 1000 in args.rates and 'cocpg' in args.kinds:
         m = results['cocpg', 1000]
         rate = min(m['recv_rate'], m['stamp_rate'])
         checks = [
