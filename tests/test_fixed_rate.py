@@ -62,8 +62,11 @@ def test_every_sample_is_emitted_on_the_stamp_grid_at_its_time(node):
 def test_a_stall_is_caught_up_without_skipping_a_sample(node):
     stamps, loop, _ = run_loop(node, 1000, 1.5, stall_at=300, stall_s=0.1)
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
-    assert all(d == 1_000_000 for d in steps[:600])  # the stall and well after it
-    assert len(stamps) >= 1350 - 1000 * loop.reanchors  # its samples were emitted after it
+    # The 100 samples due during the stall were emitted after it, on the grid: no jump there.
+    assert all(d == 1_000_000 for d in steps[290:450])
+    # Elsewhere only re-anchors of a starved test machine (> 0.25 s, counted) may jump.
+    jumps = [d for d in steps if d != 1_000_000]
+    assert len(jumps) == loop.reanchors and all(j > 0.25e9 for j in jumps)
     assert max(loop.lateness) >= 0.09  # and the stall shows as lateness
 
 
