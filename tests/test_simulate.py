@@ -47,7 +47,8 @@ def test_simulate_steps_exactly_as_the_generator(rate, state, pulses):
 def test_the_csv_is_what_csv_writer_wrote(tmp_path):
     out = tmp_path / 'sim.csv'
     r = subprocess.run([sys.executable, '-m', 'cocpg_ros.cli', 'simulate', '--duration', '3',
-                        '--perturb', '1:45,0,0,0', '-o', str(out)], cwd=ROOT,
+                        '--perturb', '1:45,0,0,0', '--output-map', 'paper', '-o', str(out)],
+                       cwd=ROOT,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     sim = simulate(CocpgParams(), 3.0, 1000.0, perturbations=[(1.0, (45.0, 0.0, 0.0, 0.0))])
