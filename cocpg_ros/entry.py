@@ -3,9 +3,10 @@ The console scripts' entry points (setup.py): a Ctrl-C while Python still import
 
 ``cocpg_node``, ``cocpg_lifecycle_node``, ``daq_node`` and ``cocpg`` (what ``ros2 run`` and
 ``ros2 launch`` start) import numpy, rclpy and the node for a second or more, several on a
-loaded machine; a SIGINT or SIGTERM then used to end in a KeyboardInterrupt traceback.  Here the stop handlers
-(:mod:`cocpg_ros.stop_signals`, which imports nothing heavy) are installed first, a signal
-during the imports ends the process with status 0, and the real entry point installs its own.
+loaded machine; a SIGINT or SIGTERM then used to end in a KeyboardInterrupt traceback.
+Here the stop handlers (:mod:`cocpg_ros.stop_signals`, which imports nothing heavy) are
+installed first, a signal during the imports ends the process with status 0, and the real
+entry point installs its own.
 """
 
 import importlib

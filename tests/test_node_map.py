@@ -16,7 +16,9 @@ DEFAULT = MapConfig()
 @pytest.fixture(scope='module')
 def node():
     """One generator process with the shipped params file (output_map: harmonic)."""
-    proc = start_node('--params-file', CONFIG)
+    # allow_widening_limits: the narrowing test puts the limits back afterwards (issue 14's
+    # envelope refuses that widening live otherwise).
+    proc = start_node('--params-file', CONFIG, '-p', 'allow_widening_limits:=true')
     probe = Probe()
     ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=20000)
     try:
