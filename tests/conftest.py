@@ -8,6 +8,7 @@ only has to be added to ``PROCESS_MODULES``.
 """
 
 import os
+import shutil
 import sys
 
 import pytest
@@ -20,6 +21,23 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 80))
 SHARED = os.path.join(os.path.dirname(ROOT), 'shared')
 GAITPRINT_CSV = os.path.join(SHARED, 'gait-data', 'gaitprint', 'healthy_young.csv')
+# What the package is made of; the rest of the checkout (.venv, out/, caches) stays out.
+PACKAGE_SOURCES = ('cocpg_core', 'cocpg_ros', 'config', 'launch', 'bags', 'resource',
+                   'package.xml', 'setup.py', 'setup.cfg')
+
+
+def copy_package(workspace) -> None:
+    """Copy the package into ``workspace/src/cocpg_ros`` for a colcon build there."""
+    src = os.path.join(str(workspace), 'src', 'cocpg_ros')
+    os.makedirs(src)
+    for name in PACKAGE_SOURCES:
+        path = os.path.join(ROOT, name)
+        if os.path.isdir(path):
+            shutil.copytree(path, os.path.join(src, name),
+                            ignore=shutil.ignore_patterns('__pycache__', '*.pyc'))
+        elif os.path.exists(path):
+            shutil.copy(path, os.path.join(src, name))
+
 
 # Modules whose tests start nodes or tools as separate processes (DDS, subprocess).
 PROCESS_MODULES = frozenset({

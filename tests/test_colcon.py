@@ -1,30 +1,18 @@
 """The package builds with colcon in a workspace and installs what ros2 run needs."""
 
 import os
-import shutil
 import subprocess
 import sys
 
-from conftest import ROOT
+from conftest import copy_package
 import pytest
 
 COLCON = os.path.join(os.path.dirname(sys.executable), 'colcon')
-# What the package is made of; the rest of the checkout (.venv, out/, caches) stays out.
-SOURCES = ('cocpg_core', 'cocpg_ros', 'config', 'launch', 'bags', 'resource', 'package.xml',
-           'setup.py', 'setup.cfg')
 
 
 @pytest.mark.skipif(not os.path.exists(COLCON), reason='colcon is not installed')
 def test_colcon_build_installs_executables_and_data(tmp_path):
-    src = tmp_path / 'src' / 'cocpg_ros'
-    src.mkdir(parents=True)
-    for name in SOURCES:
-        path = os.path.join(ROOT, name)
-        if os.path.isdir(path):
-            shutil.copytree(path, src / name,
-                            ignore=shutil.ignore_patterns('__pycache__', '*.pyc'))
-        elif os.path.exists(path):
-            shutil.copy(path, src / name)
+    copy_package(tmp_path)
     r = subprocess.run([COLCON, 'build', '--packages-select', 'cocpg_ros'], cwd=tmp_path,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]

@@ -17,7 +17,7 @@ import subprocess
 import sys
 import time
 
-from conftest import ROOT
+from conftest import copy_package
 import numpy as np
 import pytest
 from ros_helpers import joint_state, Probe
@@ -25,8 +25,6 @@ from sensor_msgs.msg import JointState
 
 VENV_BIN = os.path.dirname(sys.executable)
 ENV_SH = os.path.join(os.path.dirname(VENV_BIN), 'ros2-env.sh')  # written by install.sh
-SOURCES = ('cocpg_core', 'cocpg_ros', 'config', 'launch', 'bags', 'resource', 'package.xml',
-           'setup.py', 'setup.cfg')
 STANDING_RAD = np.radians([0.0, 0.0, 2.0, 2.0])  # config/cocpg.yaml standing_pose
 INSTALL_HINT = ('bash ../shared/tools/ros2cli/install.sh .venv (see its README), or use a '
                 'full ROS 2 Jazzy install (source /opt/ros/jazzy/setup.bash)')
@@ -58,15 +56,7 @@ def workspace(tmp_path_factory):
             pytest.fail(f'CI needs the ROS command line: {reason}', pytrace=False)
         pytest.skip(reason)
     ws = tmp_path_factory.mktemp('ws')
-    src = ws / 'src' / 'cocpg_ros'
-    src.mkdir(parents=True)
-    for name in SOURCES:
-        path = os.path.join(ROOT, name)
-        if os.path.isdir(path):
-            shutil.copytree(path, src / name,
-                            ignore=shutil.ignore_patterns('__pycache__', '*.pyc'))
-        elif os.path.exists(path):
-            shutil.copy(path, src / name)
+    copy_package(ws)
     r = shell(ws, 'colcon build --packages-select cocpg_ros', source_ws=False, timeout=300)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     return ws
