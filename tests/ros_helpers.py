@@ -21,15 +21,31 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
 
 
-def node_env():
-    """Return the environment for a node process: the repository on PYTHONPATH."""
-    return dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get('PYTHONPATH', ''))
+def node_env(killed=False):
+    """
+    Return the environment for a node process: the repository on PYTHONPATH.
+
+    ``killed``: the test kills this process with SIGKILL on purpose.  Such a process talks
+    over UDP only (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``): Fast DDS 2.14 can leave a SIGKILLed
+    process's shared-memory port in a state in which later processes of the suite receive
+    nothing from some publishers (eProsima/Fast-DDS#5053, #5469; seen here: a recorder started
+    after test_process_faults wrote 0 of the DAQ's messages).  The tests are about our
+    processes' behaviour on a kill, not about that transport.
+    """
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    if killed:
+        env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
+    return env
 
 
-def start_node(*ros_args, module='cocpg_ros.cocpg_node'):
-    """Start a node process with ``--ros-args *ros_args``; stdout and stderr are captured."""
+def start_node(*ros_args, module='cocpg_ros.cocpg_node', killed=False):
+    """
+    Start a node process with ``--ros-args *ros_args``; stdout and stderr are captured.
+
+    ``killed``: the test will SIGKILL it (see :func:`node_env`).
+    """
     cmd = [sys.executable, '-m', module, '--ros-args', *ros_args]
-    return subprocess.Popen(cmd, env=node_env(), stdout=subprocess.PIPE,
+    return subprocess.Popen(cmd, env=node_env(killed), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 

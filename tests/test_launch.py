@@ -190,7 +190,8 @@ def test_closed_loop_launch_in_a_namespace_records_the_generator_to_its_end(
         meas = probe.record(JointState, '/lab1/daq/joint_states', joint_state)
         probe.wait_for(lambda: len(probe.snapshot(meas)) > 500, 40.0, '/lab1/daq/joint_states')
         launch.wait_output('[lab1.recorder]: recording', count=4)
-        assert len(probe.snapshot(ref)) > 500
+        # The generator calibrates its cycle before it publishes: it may start after the DAQ.
+        probe.wait_for(lambda: len(probe.snapshot(ref)) > 500, 40.0, '/lab1/cocpg/reference')
         launch.wait_output('sync on: following right_hip on /lab1/daq/joint_states')
         time.sleep(2.0)
         launch.ctrl_c()
@@ -207,7 +208,8 @@ def test_closed_loop_launch_in_a_namespace_records_the_generator_to_its_end(
         last = None
         for conn, _, raw in reader.messages(connections=conns):
             last = ts.deserialize_cdr(raw, conn.msgtype)
-    assert topics['/lab1/cocpg/reference'] > 1000 and topics['/lab1/daq/joint_states'] > 1000
+    assert topics['/lab1/cocpg/reference'] > 1000 and topics['/lab1/daq/joint_states'] > 1000, (
+        topics, launch.output()[-3000:])
     assert '/lab1/cocpg/phase' in topics and '/lab1/cocpg/sync' in topics
     # The recorder outlasted the generator: the bag ends with its blend to standing.
     np.testing.assert_allclose(last.position, STANDING_RAD, atol=np.radians(0.05))

@@ -33,9 +33,10 @@ def cocpg(*args, timeout=60):
 
 
 def start_recorder(out, *topics, flush=FLUSH_S):
+    # SIGKILLed in this file: UDP only (ros_helpers.node_env)
     return subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cli', 'record', '-o', str(out),
                              '--flush-interval', str(flush), *topics], cwd=ROOT,
-                            env=node_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            env=node_env(killed=True), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
 
 
@@ -127,7 +128,7 @@ def test_recover_refuses_what_it_cannot_use(tmp_path):
 
 def test_the_generator_killed_and_restarted_while_recording(tmp_path):
     out = tmp_path / 'rec'
-    node = start_node('--params-file', CONFIG)
+    node = start_node('--params-file', CONFIG, killed=True)
     probe = Probe('probe_restart')
     try:
         ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=5000)
@@ -141,7 +142,7 @@ def test_the_generator_killed_and_restarted_while_recording(tmp_path):
         t_kill = time.monotonic()
         time.sleep(1.0)
         n_first = len(probe.snapshot(ref))
-        node = start_node('--params-file', CONFIG)
+        node = start_node('--params-file', CONFIG, killed=True)
         probe.wait_for(lambda: len(probe.snapshot(ref)) > n_first + 2500, 30.0,
                        'the restarted generator')
         rec.send_signal(signal.SIGTERM)
@@ -171,8 +172,17 @@ def test_the_generator_killed_and_restarted_while_recording(tmp_path):
     # test_reference.py::test_starts_standing_and_blends_into_the_gait.)
     # The bag holds both runs, each complete on its own grid, with the gap between them.
     stamps, _ = read_stamps(str(out), '/cocpg/reference')
-    gap = np.flatnonzero(np.diff(stamps) != 1_000_000)
-    assert len(gap) == 1 and np.diff(stamps)[gap[0]] > 1e9, np.diff(stamps)[gap]
+    steps = np.diff(stamps)
+    gaps = np.flatnonzero(steps != 1_000_000)
+    gap = [int(np.argmax(steps))]
+    assert steps[gap[0]] > 1e9, steps[gaps]
+    # Any other step off the grid is a re-anchor of a stalled sample thread (docs/SAFETY.md
+    # L2: a stall over 0.25 s on a loaded machine), never a multiple of the period (that
+    # would be samples lost by the recorder), and the probe saw the same jump.
+    seen_steps = set(np.diff([m[0] for _, m in received]).tolist())
+    for i in gaps:
+        if i != gap[0]:
+            assert steps[i] % 1_000_000 != 0 and steps[i] in seen_steps, steps[gaps]
     # Nothing the probe got while the recorder held each run is missing from the bag.  (The
     # restarted publisher is matched by DDS discovery in the recorder's process on its own
     # time: up to about a second and a half later than the probe on a busy machine; that

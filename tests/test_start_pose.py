@@ -106,7 +106,7 @@ RESTARTS = 4  # at most; stops at the first restart whose first sample the probe
 
 
 def test_measured_start_waits_for_a_measurement_then_starts_there_and_survives_a_restart():
-    gen = start_node('--params-file', CONFIG, *MEASURED)
+    gen = start_node('--params-file', CONFIG, *MEASURED, killed=True)
     probe = Probe('probe_start_pose')
     daq = None
     logs = []
@@ -135,7 +135,7 @@ def test_measured_start_waits_for_a_measurement_then_starts_there_and_survives_a
             logs.append(_peek_log.lines.pop(gen.pid, '') + gen.stderr.read())
             time.sleep(0.5)
             n_before = len(probe.snapshot(ref))
-            gen = start_node('--params-file', CONFIG, *MEASURED)
+            gen = start_node('--params-file', CONFIG, *MEASURED, killed=True)
             probe.wait_for(lambda: len(probe.snapshot(ref)) > n_before + 2500, 40.0,
                            f'restart {i + 1}')
             first_ns = started(_peek_log(gen))[0]
