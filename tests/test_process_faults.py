@@ -36,8 +36,8 @@ def start_recorder(out, *topics, flush=FLUSH_S):
     # SIGKILLed in this file: UDP only (ros_helpers.node_env)
     return subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cli', 'record', '-o', str(out),
                              '--flush-interval', str(flush), *topics], cwd=ROOT,
-                            env=node_env(killed=True), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            env=node_env(killed=True), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
 
 
 def wait_recording(rec, topic, timeout=20.0):
