@@ -420,7 +420,7 @@ def main():
     ap.add_argument('--heldout', type=int, default=0)
     ap.add_argument('--seed', type=int, default=0, help='seed of jitter and noise')
     ap.add_argument('--conditions', default=None, help='comma-separated subset of: '
-                    + ', '.join(M.CONDITIONS))
+                    + ', '.join(M.CONDITIONS).replace('%', '%%'))
     args = ap.parse_args()
     if not args.speed > 0.0:
         ap.error(f'--speed must be > 0, got {args.speed}')

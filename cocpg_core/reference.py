@@ -334,6 +334,27 @@ class Reference:
         self.limiter.clear_fault()
         self._switch_gait(new)
 
+    def rephase(self, shift: float) -> bool:
+        """
+        Cross-fade to the gait ``shift`` strides further along its cycle (the sync's re-phase).
+
+        A new generator starts on the locked cycle at the current gait's phase plus
+        ``shift`` and the output cross-fades to it over ``transition_time``, as for
+        :meth:`reset_phase`; unlike that command it does not clear a fault (returns False
+        and changes nothing while the last safe output is held).  Raises ValueError unless
+        ``shift`` is a finite number of strides within [-1, 1].
+        """
+        if isinstance(shift, bool) or not isinstance(shift, (int, float)) or not (
+                math.isfinite(shift) and abs(shift) <= 1.0):
+            raise ValueError(f'rephase: the shift must be a finite number of strides in '
+                             f'[-1, 1], got {shift!r}')
+        if self.fault is not None:
+            return False
+        new = Generator(self._gait.params.replace(omega=self._omega), self.rate_hz,
+                        phase=(self._gait.phase() + shift) % 1.0)
+        self._switch_gait(new)
+        return True
+
     def perturb(self, delta: Sequence[float]) -> None:
         """
         Blend to the current gait with the pulse ``delta`` added (model coordinates).

@@ -111,6 +111,10 @@ SYNC_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('event_gate', 0.15, 0.02, 0.5, 'strides',
               "a gait event farther than this from the tracker's phase estimate is rejected "
               'as an outlier'),
+    ParamSpec('rephase_above', 0.1, 0.02, 0.5, 'strides',
+              'until the first lock (after enabling or a fault): a phase error larger than '
+              "this is taken out at once, by cross-fading the gait to the wearer's phase over "
+              'transition_time (0.5: never; the error is then waited out, acquire_slowdown)'),
 )
 SYNC_SPEC = {s.name: s for s in SYNC_SPECS}
 
@@ -135,6 +139,7 @@ class SyncConfig:
     hysteresis: float = SYNC_SPEC['hysteresis'].default
     acquire_slowdown: float = SYNC_SPEC['acquire_slowdown'].default
     event_gate: float = SYNC_SPEC['event_gate'].default
+    rephase_above: float = SYNC_SPEC['rephase_above'].default
     both_hips: bool = True  # events from both hips (else the driving hip only)
 
     def __post_init__(self):
@@ -178,6 +183,18 @@ class PhaseHistory:
         self.phases[i] = phase
         self.omega = omega
         self.count += 1
+
+    def shift(self, delta: float) -> None:
+        """
+        Add ``delta`` strides to every phase held: the gait was re-phased by ``delta``.
+
+        So events timed before the re-phase are compared with the phase the generator now
+        runs on, not with the one it left.
+        """
+        n = min(self.count, self.n)
+        ph = self.phases
+        for i in range(n):
+            ph[i] = (ph[i] + delta) % 1.0
 
     def latest(self) -> Optional[Tuple[float, float, float]]:
         """Return ``(stamp, phase, omega)`` of the last sample, or None."""
@@ -230,6 +247,7 @@ class HipEvents:
         self._range = 0.0
         self._side = 0              # +1 upper half-cycle, -1 lower, 0 not known yet
         self._seg = -1              # index of the bin where the current half-cycle began
+        self._partial = True        # the current half-cycle began before it was seen
         self._since_levels = 0
 
     def interrupt(self) -> None:
@@ -277,12 +295,15 @@ class HipEvents:
             return []  # noise across the band just after a crossing: not a half-cycle
         out = []
         if self._side != 0 and self._seg >= 0:
-            ext = self._extreme(self._seg, i, self._side)
+            # The first half-cycle after the side became known (a start, a gap) began before
+            # it was seen: its extreme would be timed from its tail only, late.
+            ext = None if self._partial else self._extreme(self._seg, i, self._side)
             if ext is not None:
                 out.append((ext, 'top' if self._side > 0 else 'bottom'))
             cross = self._crossing(i)
             if cross is not None:
                 out.append((cross, 'down' if side < 0 else 'up'))
+        self._partial = self._side == 0
         self._side, self._seg = side, i
         return out
 
@@ -356,11 +377,22 @@ class Steer:
     What the sync asks of the reference: run at ``base`` Hz and add ``debt`` strides.
 
     ``max_offset``: the largest frequency offset for paying the debt, share of ``base``.
+    ``shift``: strides to add to the gait's phase at once, by a cross-fade of the output
+    (:meth:`cocpg_core.reference.Reference.rephase`; 0: none).  The sync has already shifted
+    the generator's :class:`PhaseHistory` by as much (:meth:`PhaseHistory.shift`).
     """
 
     base: float
     debt: float
     max_offset: float = SYNC_SPEC['max_phase_correction'].default
+    shift: float = 0.0
+
+
+def merge(first: Optional[Steer], then: Optional[Steer]) -> Optional[Steer]:
+    """Return the steering of ``first`` followed by ``then``: the last target, both shifts."""
+    if then is None or first is None:
+        return then or first
+    return Steer(then.base, then.debt, then.max_offset, first.shift + then.shift)
 
 
 @dataclass(frozen=True)
@@ -398,7 +430,7 @@ class PhaseSync:
         self.last_event: Optional[SyncEvent] = None
         self.counters: Dict[str, int] = dict.fromkeys(
             ('events', 'invalid_samples', 'dropouts', 'frozen', 'clock_resets',
-             'stamp_mismatches', 'rejected_events'), 0)
+             'stamp_mismatches', 'rejected_events', 'rephases'), 0)
         self._last_stamp: Optional[float] = None
         self._last_good_rx: Optional[float] = None
         self._last_value: Optional[float] = None
@@ -445,8 +477,14 @@ class PhaseSync:
         self._rejects = 0
         self._r_mean = 0.0  # the tracker's innovations: mean and mean square (strides)
         self._r_var = 1e-4
+        self._new_acquisition()
+
+    def _new_acquisition(self) -> None:
+        """Acquire again: full-gain tracking, the acquisition's corrections, one re-phase."""
         self._acquired = False
         self._locked = False
+        self._rephased = False  # one re-phase per acquisition
+        self._anchored = False  # a hip maximum seen in this acquisition
 
     def _restart_detection(self) -> None:
         for d in self.detectors:
@@ -511,7 +549,7 @@ class PhaseSync:
         latest = history.latest()
         steer, events = self.measure(stamp, value, now, latest[2] if latest else None, other)
         for ev in events:
-            steer = self.event(ev, history) or steer
+            steer = merge(steer, self.event(ev, history))
         return steer
 
     def measure(self, stamp: float, value: float, now: float,
@@ -671,6 +709,8 @@ class PhaseSync:
         # The tracker: predict to the event, reject an outlier, move part of the way.
         pred = self.wearer_phase(t_k)
         if pred is None or self._rejects >= REJECTS_TO_RESTART:
+            if pred is not None:  # the wearer is elsewhere than tracked: acquire afresh
+                self._new_acquisition()
             self._phi, self._rejects = phi_m, 0
         else:
             r = wrap(phi_m - pred)
@@ -695,6 +735,8 @@ class PhaseSync:
             self.f_hat *= 1.0 + c.frequency_gain * boost * n * r
             self._clamp()
         self._phi_t = t_k
+        if key[1] == 'top':
+            self._anchored = True
         phase_k = history.at(t_k)
         latest = history.latest()
         if phase_k is None and latest is not None and 0.0 <= t_k - latest[0] < LEAD_S:
@@ -725,7 +767,23 @@ class PhaseSync:
         elif abs(e_k) > 2.0 * self.lock_tolerance:
             self._locked = False
         self.state, self.reason = ('locked' if self._locked else 'tracking'), ''
-        return self._correction(base, e_now)
+        steer = self._correction(base, e_now)
+        if steer.shift:
+            # The caller cross-fades the gait by as much (Reference.rephase): the phases held
+            # move with it, so that later events compare with the phase now run on.
+            history.shift(steer.shift)
+        return steer
+
+    def _may_rephase(self) -> bool:
+        """
+        Whether a re-phase may be asked now: once per acquisition, after a hip's maximum.
+
+        The wearer's phase then rests on an event whose phase is known (the anchor, or the
+        other hip's maximum half a stride on) and on a short extrapolation from it, so that
+        the gait is not sent to a guess; a wrong cadence estimate moves it by the
+        extrapolation time times its error (0.4 s x 5 % of 1 Hz: 2 % of a stride).
+        """
+        return not self._rephased and self._anchored
 
     def _correction(self, base: float, e: float) -> Steer:
         """Return the debt and its bound for a generator phase error ``e`` (strides, > 0: lead)."""
@@ -735,6 +793,12 @@ class PhaseSync:
             return Steer(base, -c.phase_gain * e, up)
         if abs(e) <= 2.0 * self.lock_tolerance:  # near already (a re-lock): the whole debt
             return Steer(base, -e, up)
+        if abs(e) > c.rephase_above and self._may_rephase():
+            # Acquiring, far off, with a measured cadence: the gait cross-fades to the
+            # wearer's phase (Reference.rephase), omega at the cadence, no debt left.
+            self._rephased = True
+            self.counters['rephases'] += 1
+            return Steer(base, 0.0, up, shift=-e)
         # Acquiring: a lead is waited out; a lag is caught up at +up or, when waiting for
         # the next stride is quicker (lag > up / (up + down)), waited out too.
         down = max(c.acquire_slowdown, up)

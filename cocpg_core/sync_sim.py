@@ -121,6 +121,8 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
                                   other)
             steer = ps.check(t + clock_shift, ref.omega) or steer
             if steer is not None:
+                if steer.shift:
+                    ref.rephase(steer.shift)  # (the sync has shifted the history already)
                 ref.steer_omega(steer.base, steer.debt, config.omega_min, config.omega_max,
                                 config.max_omega_rate, steer.max_offset)
                 if ps.last_event is not None and ps.last_event.time not in (
@@ -143,17 +145,20 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
 
 
 class _Shifted:
-    """A PhaseHistory seen on a measurement clock ``shift`` s off the generator's."""
+    """A PhaseHistory seen on a measurement clock ``clock`` s off the generator's."""
 
-    def __init__(self, history: PhaseHistory, shift: float):
-        self.h, self.shift = history, shift
+    def __init__(self, history: PhaseHistory, clock: float):
+        self.h, self.clock = history, clock
 
     def latest(self):
         got = self.h.latest()
-        return None if got is None else (got[0] + self.shift, got[1], got[2])
+        return None if got is None else (got[0] + self.clock, got[1], got[2])
 
     def at(self, t):
-        return self.h.at(t - self.shift)
+        return self.h.at(t - self.clock)
+
+    def shift(self, delta):
+        self.h.shift(delta)
 
 
 # -- metrics -----------------------------------------------------------------------------

@@ -15,7 +15,7 @@ to the ``omega`` parameter through the reference's ramp.
 import math
 from typing import Callable, Dict, List
 
-from cocpg_core.sync import PhaseHistory, PhaseSync, STATES, SYNC_SPECS, SyncConfig
+from cocpg_core.sync import merge, PhaseHistory, PhaseSync, STATES, SYNC_SPECS, SyncConfig
 from cocpg_ros.gait_io import JOINT_TOPIC
 from cocpg_ros.node_params import names, NODE_PARAMS
 from cocpg_ros.ros_params import declare_table
@@ -140,7 +140,7 @@ class SyncWiring:
             return
         with self._lock:
             for ev in events:
-                steer = self.ps.event(ev, self.history) or steer
+                steer = merge(steer, self.ps.event(ev, self.history))
             if steer is not None:
                 self._steer(steer)
         if events:
@@ -148,6 +148,8 @@ class SyncWiring:
 
     def _steer(self, steer) -> None:
         c = self.ps.config
+        if steer.shift:
+            self._ref.rephase(steer.shift)  # (the sync has shifted the history already)
         self._ref.steer_omega(steer.base, steer.debt, c.omega_min, c.omega_max,
                               c.max_omega_rate, steer.max_offset)
 

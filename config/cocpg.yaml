@@ -59,6 +59,7 @@ cocpg:
     sync.hysteresis: 4.0           # deg: Schmitt band on each hip's midline
     sync.acquire_slowdown: 0.5     # until the first lock: largest slowdown to wait for the wearer
     sync.event_gate: 0.15          # strides: an event farther from the phase estimate is an outlier
+    sync.rephase_above: 0.1        # strides: until the first lock, a larger error is cross-faded out at once
 
     # Output map (docs/MODEL.md, "The harmonic output map"; docs/NODE.md).  harmonic: each
     # joint a Fourier series [c0, a1, b1, ..., aK, bK] (deg) of its leg oscillator's phase,

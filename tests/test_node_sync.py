@@ -112,12 +112,13 @@ def test_enabling_sync_live_locks_within_3_strides(bench):
     t_mono = time.monotonic() - 1.0
     t_on = time.time()
     assert probe.set_params(bench['client'], **{'sync.enabled': True})[0].successful
-    # Real nodes: from an unlucky phase at enabling (up to a third of a stride off) the
-    # merged code was seen to need up to 6-7 strides here (issue 12's 3-stride target is
-    # met offline at this speed, not yet on real nodes; the issue stays open for it).
-    time.sleep(10.0)
+    # From any phase at enabling the sync cross-fades the gait to the wearer's phase at the
+    # first hip maximum (sync.rephase_above), then holds it: seen 2-4 strides on real nodes
+    # (load 3), counted from the first hip maximum after enabling; the fade itself takes
+    # transition_time (1 s, about a stride).  Bound: 5.
+    time.sleep(8.0)
     lock, errs = _lock_after(bench, t_on, t_mono)
-    assert lock is not None and lock <= 8, np.round(100 * errs)
+    assert lock is not None and lock <= 5, np.round(100 * errs)
     assert _last_sync(bench)[4] == LOCKED, {k: v for k, v in _last_diag(bench)[2].items()
                                             if k.startswith('sync')}
     f_hat = _last_sync(bench)[1]
@@ -182,10 +183,10 @@ def test_dropout_nan_frozen_and_clock_reset_run_free_then_relock_without_jump(be
     assert int(c['sync_clock_resets']) >= 1 and c['sync_state'] == 'free'
     assert abs(_last_sync(bench)[0] - f_hat) <= 0.101 * f_hat  # still free, bounded
     # Good data again, at speed 1 now: the generator ran free at the adapted 1.2 cadence, so it
-    # meets the wearer 17 % slower and at any phase error up to half a stride, which the
-    # bounded correction (at most 0.4 of a stride per stride) pays in up to two strides after
-    # the stride that measures the new period: it re-locks within 5 strides (seen: up to 4),
-    # with no jump through it all.
+    # meets the wearer 17 % slower and at any phase error up to half a stride.  The clock
+    # reset made the sync forget everything: it acquires afresh, cross-fades the gait to the
+    # wearer's phase at the first hip maximum and pays the rest within +-10 %: it re-locks
+    # within 5 strides (seen 1-3 on real nodes, load 3), with no jump through it all.
     t_mono = time.monotonic()
     bench['daq'] = start_node(module='cocpg_ros.daq_node')
     probe.wait_for(lambda: len([1 for t, _ in probe.snapshot(bench['rec']['meas'])

@@ -247,3 +247,88 @@ def test_held_out_wearers_fda_children_stay_within_3_percent_at_the_heel_strikes
     assert res['omega_sd_pct'] <= 3.5, res            # seen 3.0-3.2 % (jitter alone: 2.9 %)
     assert res['omega_steady_max_ratio'] <= 1.10, res
     assert res['limit_events_steady'] == 0, res
+
+
+class _Jump(Replay):
+    """The replay jumps ``by`` s of the recording at run time ``at``: the wearer elsewhere."""
+
+    def __init__(self, rec, speed, at, by):
+        super().__init__(rec.t, rec.angles, [(0.0, speed)])
+        self.at, self.by = at, by
+
+    def tau(self, t):
+        return super().tau(t) + (self.by if t >= self.at else 0.0)
+
+
+def test_after_a_dropout_with_the_wearer_elsewhere_it_rephases_and_relocks_in_3_strides(rec):
+    # A dropout, then the measurement comes back 0.45 stride away from where the sync ran
+    # free (a DAQ restarted, a wearer who stopped and went on): four events in a row are
+    # rejected, a new acquisition cross-fades the gait to the wearer's phase at once (no
+    # jump: every step within the limits), then the bounded law holds it.
+    f = stride_frequency(rec.t, rec.contacts)
+    replay = _Jump(rec, 1.0, 9.0, 0.45 / f)
+    out = simulate(replay, 20.0, sync_from=SYNC_FROM, faults=[Fault('dropout', 8.5, 0.5)])
+    t, phase = out['t'], out['phase']
+    steps = np.abs(wrap(np.diff(phase)))
+    assert (steps[(t[1:] > 9.0) & (t[1:] < 12.0)] > 0.1).sum() == 1, 'one re-phase'
+    events, errs = _errors(out, 9.0)
+    lock = strides_to_lock(errs)
+    assert lock is not None and lock <= 3, (lock, np.round(100 * errs))
+    # omega: within +10 % of the cadence estimate all along (no catching up at +40 %).
+    m = t > 9.0
+    assert np.all(out['omega'][m] <= 1.1 * out['f_hat'][m] + 1e-9)
+    _assert_within_limits(out)
+
+
+def test_without_rephase_the_same_error_is_waited_out_more_slowly(rec):
+    f = stride_frequency(rec.t, rec.contacts)
+    replay = _Jump(rec, 1.0, 9.0, 0.45 / f)
+    kw = {'sync_from': SYNC_FROM, 'faults': [Fault('dropout', 8.5, 0.5)]}
+    slow = simulate(replay, 20.0, config=SyncConfig(rephase_above=0.5), **kw)
+    fast = simulate(replay, 20.0, **kw)
+    lock_slow = strides_to_lock(_errors(slow, 9.0)[1])
+    lock_fast = strides_to_lock(_errors(fast, 9.0)[1])
+    assert lock_fast is not None and (lock_slow is None or lock_slow > lock_fast), (
+        lock_fast, lock_slow)
+    _assert_within_limits(slow)
+
+
+def test_the_first_maximum_after_a_start_is_timed_from_the_whole_half_cycle(rec):
+    # The detector starts in the middle of a rising swing: the half-cycle it joins late
+    # gives no maximum (it would be timed from its tail only); the first one it gives is
+    # within 2 % of a stride of the true maximum.
+    f = stride_frequency(rec.t, rec.contacts)
+    true = hip_peaks(rec.t, np.radians(rec.angles[:, 0]))
+    for start in np.linspace(2.0, 3.0, 6):
+        det = HipEvents(math.radians(4.0))
+        first = None
+        for t, v in zip(rec.t, np.radians(rec.angles[:, 0])):
+            if t < start:
+                continue
+            for te, kind in det.feed(t, v):
+                if kind == 'top' and first is None:
+                    first = te
+            if first is not None:
+                break
+        assert first is not None
+        err = np.min(np.abs(true - first)) * f
+        assert err < 0.02, (start, err)
+
+
+def test_rephase_shifts_the_phase_by_a_cross_fade_and_keeps_a_fault():
+    ref = Reference(CocpgParams(), RATE)
+    for _ in range(2000):
+        ref.tick()
+    before = ref.phase
+    pos = [ref.tick()[0] for _ in range(1)]
+    assert ref.rephase(0.3)
+    assert abs(wrap(ref.phase - before - 0.3 - 2 * 0.9 / RATE)) < 2e-3
+    pos += [ref.tick()[0] for _ in range(1500)]
+    vel = np.diff(np.array(pos), axis=0) * RATE
+    assert np.all(np.abs(vel) <= VMAX + 1e-9)
+    for bad in (math.nan, 1.5, True, 'x'):
+        with pytest.raises(ValueError, match='rephase'):
+            ref.rephase(bad)
+    ref.limiter.hold('a test fault')
+    phase = ref.phase
+    assert not ref.rephase(0.2) and ref.phase == phase and ref.fault == 'a test fault'
