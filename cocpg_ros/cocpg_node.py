@@ -33,6 +33,7 @@ from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapCon
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
                                   Limits, Reference)
+from cocpg_ros import packed
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
                                    NODE_PARAMS, ordered, PARAMS)
@@ -169,6 +170,14 @@ class CocpgNode(Node):
         self._msg.name = self.joint_names
         self._phase_msg = Float64()
         self._cmd_msg = Float64MultiArray()
+        # Published as pre-serialized bytes (cocpg_ros/packed.py: 9 against 60 us a publish);
+        # the message path stays for a template that cannot be placed (never seen).
+        try:
+            self._packed = (packed.joint_state(self.joint_names), packed.float64(),
+                            packed.float64_array(len(self.joint_names)))
+        except ValueError as e:
+            self.get_logger().warning(f'publishing messages, not bytes: {e}')
+            self._packed = None
         # The sample loop (its statistics are read by the diagnostics timer).
         self._sampler = FixedRateLoop(self, self.rate_hz, self._publish_sample, 'cocpg_loop',
                                       int(self.get_parameter('realtime_priority').value))
@@ -567,10 +576,17 @@ class CocpgNode(Node):
         if fault and not self._fault_logged:
             self.get_logger().error(f'holding the last safe reference: {fault}')
             self._fault_logged = True
-        # Filled in place (issue 16): the stamp and the elements of the message's own
-        # float64 arrays are set directly, instead of new lists that the generated setters
-        # would check element by element and copy into new arrays (0.9 against 2.7 us).
         # tick() returns 4 finite floats (docs/SAFETY.md, guarantee 1).
+        if self._packed is not None:
+            ref, ph, cmd = self._packed
+            self._pub_ref.publish(ref.pack(stamp_ns, position=pos, velocity=vel))
+            self._pub_phase.publish(ph.pack(data=(phase if math.isfinite(phase) else 0.0,)))
+            if self._pub_cmd is not None:
+                self._pub_cmd.publish(cmd.pack(data=pos))
+            return
+        # The message path, filled in place (issue 16): the stamp and the elements of the
+        # message's own float64 arrays are set directly, instead of new lists that the
+        # generated setters would check element by element and copy (0.9 against 2.7 us).
         fill = self._fill
         if fill is None:
             msg = self._msg

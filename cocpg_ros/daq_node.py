@@ -21,6 +21,7 @@ import os
 import sys
 import threading
 
+from cocpg_ros import packed
 from cocpg_ros.fixed_rate import FixedRateLoop, run_node
 from cocpg_ros.gait_io import CONTACT_TOPIC, GaitDataError, JOINT_TOPIC, JOINTS, read_bag
 from cocpg_ros.ros_params import descriptor as _d
@@ -186,8 +187,17 @@ class DaqNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self._msg = JointState()
         self._msg.name = self.joint_names
+        # Published as pre-serialized bytes (cocpg_ros/packed.py); the message path stays for
+        # a template that cannot be placed (never seen).
+        try:
+            self._packed = packed.joint_state(self.joint_names, velocity=False)
+        except ValueError as e:
+            self.get_logger().warning(f'publishing messages, not bytes: {e}')
+            self._packed = None
         self._cmsg = UInt8MultiArray()
         self._cmsg.layout.dim = [MultiArrayDimension(label='right,left', size=2, stride=2)]
+        self._cmsg.data = [0, 0]
+        self._measured = [0.0] * len(self.joint_names)  # the measured angles of a sample
         self._sampler = FixedRateLoop(self, int(p['rate_hz']), self._publish_sample,
                                       'daq_loop', int(p['realtime_priority']))
         self.get_logger().info(
@@ -260,7 +270,17 @@ class DaqNode(Node):
         true = self._true
         for j in range(len(true)):
             true[j] = (1.0 - w) * r0[j] + w * r1[j]
-        # Filled in place: the stamp and the elements of the message's own arrays.
+        if self._packed is not None:
+            measured = self._measured
+            self.chain.measure_into(true, measured)
+            self._pub.publish(self._packed.pack(stamp_ns, position=measured))
+            if self._pub_contact is not None:
+                contact = self._cmsg.data
+                contact[0], contact[1] = self._contact_rows[i]  # zero-order hold
+                self._pub_contact.publish(self._cmsg)
+            return
+        # The message path, filled in place: the stamp and the elements of the message's
+        # own arrays.
         fill = self._fill
         if fill is None:
             self._msg.position = [0.0] * len(true)

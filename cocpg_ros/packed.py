@@ -1,0 +1,121 @@
+"""
+Messages published as bytes: serialized once, then only their numbers rewritten in place.
+
+rclpy's ``Publisher.publish(msg)`` converts the Python message into its C struct on every call
+and then serializes it: for a ``JointState`` of 4 joints that is about 45 us of the 60 us a
+publish costs here (docs/BENCHMARKS.md, "Publishing pre-serialized messages").  A reference
+stream changes only its stamp and its numbers, so :class:`Packed` serializes a template once
+(``rclpy.serialization.serialize_message``, the middleware's own CDR), finds where each
+number lies in it and, per sample, writes the new values there with ``struct.pack_into``;
+``Publisher.publish(bytes)`` hands the bytes to the middleware as they are
+(``publish_raw``).  What goes on the wire is byte for byte what the message path would send
+(tests/test_packed.py deserializes it back).
+
+The places are found by serializing sentinel values and looking for each one's bytes, which
+must occur exactly once; anything else raises ``ValueError`` (then the caller keeps the
+message path).  Only fixed-length runs of float64 and a ``builtin_interfaces/Time`` stamp are
+rewritten: names, lengths and strings stay as in the template.
+"""
+
+import struct
+from typing import Dict, Sequence, Tuple
+
+from rclpy.serialization import serialize_message
+
+_SEC, _NSEC = 0x1B2C3D4E, 0x2A3B4C5D  # sentinel stamp
+
+
+def _sentinels(n: int, k: int) -> Tuple[float, ...]:
+    """Return ``n`` float64 values that will not occur by chance (run ``k`` of a template)."""
+    return tuple(-1.2345678901234567e300 / (3.0 + 7.0 * k + j) for j in range(n))
+
+
+class Packed:
+    """
+    A message template whose stamp and float64 runs are rewritten in place.
+
+    ``msg``: a message with every field that does not change already set (names, frame_id,
+    array lengths); ``runs``: for each float64 run to rewrite, ``(name, setter, n)``, where
+    ``setter(msg, values)`` puts ``n`` floats into the message; ``stamp``: a function that
+    returns the message's ``builtin_interfaces/Time`` to rewrite, or None.
+    :meth:`pack` then takes the stamp (ns) and the runs' values and returns the bytes.
+    """
+
+    def __init__(self, msg, runs: Sequence[Tuple[str, object, int]], stamp=None):
+        probes = {}
+        for k, (name, setter, n) in enumerate(runs):
+            values = _sentinels(n, k)
+            setter(msg, list(values))
+            probes[name] = (values, n)
+        if stamp is not None:
+            st = stamp(msg)
+            st.sec, st.nanosec = _SEC, _NSEC
+        raw = serialize_message(msg)
+        if raw[:2] not in (b'\x00\x01', b'\x00\x00'):
+            raise ValueError(f'unknown CDR encapsulation {raw[:4].hex()}')
+        self._order = '<' if raw[1] == 1 else '>'
+        self._buf = bytearray(raw)
+        self._offsets: Dict[str, Tuple[int, struct.Struct]] = {}
+        for name, (values, n) in probes.items():
+            packer = struct.Struct(f'{self._order}{n}d')
+            self._offsets[name] = (self._find(raw, packer.pack(*values), name), packer)
+        self._stamp = None
+        if stamp is not None:
+            packer = struct.Struct(f'{self._order}iI')
+            self._stamp = (self._find(raw, packer.pack(_SEC, _NSEC), 'stamp'), packer)
+        self.names = tuple(probes)
+
+    @staticmethod
+    def _find(raw: bytes, pattern: bytes, what: str) -> int:
+        at = raw.find(pattern)
+        if at < 0 or raw.find(pattern, at + 1) >= 0:
+            raise ValueError(f'cannot place {what} in the serialized template')
+        return at
+
+    def pack(self, stamp_ns: int = 0, **values) -> bytes:
+        """Return the serialized message with the stamp ``stamp_ns`` and the given runs."""
+        buf = self._buf
+        if self._stamp is not None:
+            at, packer = self._stamp
+            packer.pack_into(buf, at, *divmod(stamp_ns, 1_000_000_000))
+        offsets = self._offsets
+        for name, v in values.items():
+            at, packer = offsets[name]
+            packer.pack_into(buf, at, *v)
+        return bytes(buf)
+
+
+def joint_state(names: Sequence[str], velocity: bool = True) -> Packed:
+    """Return a :class:`Packed` ``sensor_msgs/JointState``: stamp, position (and velocity)."""
+    from sensor_msgs.msg import JointState
+    msg = JointState()
+    msg.name = list(names)
+    n = len(names)
+
+    def set_position(m, v):
+        m.position = v
+
+    def set_velocity(m, v):
+        m.velocity = v
+    runs = [('position', set_position, n)]
+    if velocity:
+        runs.append(('velocity', set_velocity, n))
+    return Packed(msg, runs, stamp=lambda m: m.header.stamp)
+
+
+def float64() -> Packed:
+    """Return a :class:`Packed` ``std_msgs/Float64`` (``data``)."""
+    from std_msgs.msg import Float64
+
+    def data(m, v):
+        m.data = v[0]
+    return Packed(Float64(), [('data', data, 1)])
+
+
+def float64_array(n: int) -> Packed:
+    """Return a :class:`Packed` ``std_msgs/Float64MultiArray`` of ``n`` values (``data``)."""
+    from std_msgs.msg import Float64MultiArray
+
+    def data(m, v):
+        m.data = v
+    return Packed(Float64MultiArray(), [('data', data, n)])
