@@ -285,15 +285,18 @@ def run_node(rec, cond, bag, speed, duration, params, code):
             'load': os.getloadavg()[0], 'launch_s': t0 - t_launch}
 
 
-def run_offline(cond, duration, params_file, code):
+def run_offline(cond, duration, params_file, code, output_map='harmonic'):
     """Run the same through cocpg_core/sync_sim.py (no ROS), from ``--code`` if given."""
     sim = other_simulator(code) if code else M
     params = None
+    kw = {}
+    if not code and output_map == 'paper':
+        from cocpg_core.map_params import MapConfig
+        kw['output_map'] = MapConfig(kind='paper')
     if params_file:
         CocpgParams = sim.CocpgParams
         from cocpg_ros.params_file import load_model_parameters
         params = CocpgParams(**load_model_parameters(params_file))
-    kw = {}
     if params_file:
         import yaml
         with open(params_file) as f:
@@ -301,6 +304,9 @@ def run_offline(cond, duration, params_file, code):
         off = rp.get('sync.phase_offset', rp.get('sync', {}).get('phase_offset'))
         if off is not None:
             kw['config'] = sim.SyncConfig(phase_offset=float(off))
+        if not code:  # the fitted output map too (another checkout: its own default)
+            from cocpg_ros.params_file import load_map_config
+            kw['output_map'] = load_map_config(params_file)
     replay = sim.Replay(cond.t, cond.angles, cond.speeds)
     out = sim.simulate(replay, duration, sync_from=ENABLE_AT, start_phase=0.37,
                        params=params, **kw)
@@ -379,8 +385,10 @@ def plot(run, cond, duration, path, title):
     fig.savefig(path, dpi=80)
 
 
-def heldout(n, duration):
+def heldout(n, duration, output_map='harmonic'):
     """Offline on fda-children boys played as jittered, noisy walks (not designed on)."""
+    from cocpg_core.map_params import MapConfig
+    kw = {'output_map': MapConfig(kind='paper')} if output_map == 'paper' else {}
     boys = M.read_fda_children(FDA)
     rows = []
     for name in list(boys)[:n]:
@@ -388,7 +396,7 @@ def heldout(n, duration):
         t, a, c = M.cycle_stream(x, h, k, 1.0, 40, jitter=0.05, seed=1)
         a = M.add_noise(a, 1.0, 1)
         replay = M.Replay(t, a, [(0.0, 1.0)])
-        out = M.simulate(replay, duration, sync_from=ENABLE_AT, start_phase=0.37)
+        out = M.simulate(replay, duration, sync_from=ENABLE_AT, start_phase=0.37, **kw)
         hs = M.run_times(replay, M.heel_strikes(t, c), duration)
         f = M.stride_frequency(t, c)
         lim = out.get('limit_events')
@@ -415,6 +423,8 @@ def main():
     ap.add_argument('--png', default=None)
     ap.add_argument('--png-condition', default='all at 1.2')
     ap.add_argument('--offline', action='store_true')
+    ap.add_argument('--output-map', choices=('harmonic', 'paper'), default='harmonic',
+                    help="offline: the output map (default the node's, harmonic)")
     ap.add_argument('--code', default=None, help='checkout to run the nodes (or the '
                     'simulator) from, e.g. an earlier sync')
     ap.add_argument('--heldout', type=int, default=0)
@@ -446,7 +456,8 @@ def main():
             for r in range(args.repeats):
                 say(f'{name}: run {r + 1} of {args.repeats} (load {os.getloadavg()[0]:.1f})')
                 if args.offline:
-                    run = run_offline(cond, args.duration, args.params, args.code)
+                    run = run_offline(cond, args.duration, args.params, args.code,
+                                      args.output_map)
                 else:
                     bag, speed = cond.bag(folder, args.bag)
                     run = run_node(rec, cond, bag, speed, args.duration, args.params, args.code)
@@ -461,7 +472,7 @@ def main():
                     say(f'  wrote {args.png}')
             rows.append((name, runs))
         if args.heldout:
-            rows += heldout(args.heldout, args.duration)
+            rows += heldout(args.heldout, args.duration, args.output_map)
     finally:
         if rec is not None:
             rec.close()
@@ -472,13 +483,16 @@ def main():
         return float(np.median(vals)) if vals else float('nan')
 
     print('| condition | strides to lock (runs) | phase error RMS % | max % | omega sd % '
-          '| omega max / cadence (steady) | limit events (steady) | RMS deg | load |')
+          '| omega max / cadence: after enabling, once at cadence, steady '
+          '| limit events (steady) '
+          '| RMS deg | load |')
     print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
     for name, runs in rows:
         locks = ', '.join(str(i['strides_to_lock']) for i in runs)
         print(f'| {name} | {locks} | {med(runs, "heel_phase_rms_pct"):.2f} | '
               f'{med(runs, "heel_phase_max_pct"):.1f} | {med(runs, "omega_sd_pct"):.2f} | '
-              f'{med(runs, "omega_max_ratio"):.2f} ({med(runs, "omega_steady_max_ratio"):.2f}) '
+              f'{med(runs, "omega_max_ratio"):.2f}, {med(runs, "omega_reached_max_ratio"):.2f}, '
+              f'{med(runs, "omega_steady_max_ratio"):.2f} '
               f'| {med(runs, "limit_events_steady"):.0f} | {med(runs, "rms_deg"):.2f} | '
               f'{med(runs, "load"):.1f} |')
 

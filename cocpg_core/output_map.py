@@ -266,6 +266,24 @@ def peak_phase(coefficients: Sequence[float], points: int = 4000) -> float:
     return float(((i + off) / points) % 1.0)
 
 
+def top_centroid(coefficients: Sequence[float], share: float = 0.25,
+                 points: int = 1000) -> float:
+    """
+    Return the phase in [0, 1) of the centroid of the curve's top ``share`` of its range.
+
+    The same event as the sync's hip maximum (cocpg_core/sync.py, ``EXTREME_SHARE``): the
+    part of the curve above its maximum minus ``share`` of its range, weighted by how far
+    above, centred on the maximum (circular).  For a skewed top it differs from the maximum.
+    """
+    ph = np.arange(points) / points
+    v = curve(coefficients, ph)
+    i = int(np.argmax(v))
+    level = v[i] - share * (v[i] - v.min())
+    w = np.clip(v - level, 0.0, None)
+    d = (ph - ph[i] + 0.5) % 1.0 - 0.5
+    return float((ph[i] + np.sum(w * d) / np.sum(w)) % 1.0)
+
+
 def harmonic_angles_array(states, table: PolarTable, coefficients) -> np.ndarray:
     """Return the harmonic map of states (n, 4) as angles (n, 4) in deg (numpy)."""
     s = np.asarray(states, dtype=float)

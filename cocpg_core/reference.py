@@ -31,7 +31,7 @@ from .generator import Generator
 from .limits import (ACCELERATION_RANGE, braking_speed, DEFAULT_LIMITS, JOINTS,  # noqa: F401
                      Limiter, Limits, POSITION_RANGE, VELOCITY_RANGE)
 from .map_params import effective, MapConfig
-from .output_map import harmonic_angles, paper_angles, polar_table
+from .output_map import harmonic_angles, paper_angles, polar_table, top_centroid
 from .output_map import KNEE_GAIN, KNEE_HIP_MIX  # noqa: F401,I100 (re-exported, as before)
 from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
 
@@ -157,6 +157,8 @@ class Reference:
 
     """
 
+    CADENCE_TAU_S = 0.15  # s: each of the two lags of the cadence the harmonic map follows
+
     def __init__(self, params: CocpgParams, rate_hz: float, transition_time: float = 1.0,
                  limits: Limits = DEFAULT_LIMITS,
                  standing_pose: Sequence[float] = DEFAULT_STANDING_POSE,
@@ -185,6 +187,11 @@ class Reference:
         self._hmap = self._hmap_to = self._hmap_state(self.output_map)
         self._hmap_from = self._hmap
         self._hcoef_omega = None
+        # The cadence the harmonic curves follow: omega through two first-order lags of
+        # CADENCE_TAU_S each, so that a kink of omega (a ramp's or the sync's slew starting
+        # or stopping) is no kink of the curves' shape (it would be an acceleration spike of
+        # the output: d angle / d omega times the jump of omega's rate per sample).
+        self._cadence = [self._omega, self._omega]
         self._hcoef = effective(self._hmap[1], self._hmap[2], self._omega)
         self._steer: Optional[OmegaSteer] = None  # omega steered by the sync, if any
         # The output (rad, rad/s) and its bounds.
@@ -416,6 +423,27 @@ class Reference:
         """Return the gait phase of the current gait generator (right leg), in [0, 1)."""
         return self._gait.phase()
 
+    def hip_event_phase(self, joint: int) -> Optional[float]:
+        """
+        Return the gait phase of the output's hip event for the sync, or None (paper map).
+
+        The harmonic map's hip curves need not peak where the gait's phase says the hip
+        is at its maximum, and a skewed top moves the sync's event (the centroid of the top
+        quarter) off the peak: this is that event's phase of hip ``joint`` (0 right, 1
+        left) on the curve in force (cached until cadence moves by 1 mHz or the map ramps).
+        With the paper's map (or mostly it, in a cross-fade) the gait phase 0 (right) and
+        0.5 (left) are the hips' maxima: None.
+        """
+        if self._hmap[0] < 0.5:
+            return None
+        key = (joint, round(self._cadence[1], 3))
+        if self._event_cache is None or self._event_cache[0] != key:
+            coef = effective(self._hmap[1], self._hmap[2], key[1])[joint]
+            self._event_cache = (key, top_centroid(coef))
+        return self._event_cache[1]
+
+    _event_cache = None
+
     def status(self) -> dict:
         """Return a snapshot of what the diagnostics report (take it under the caller's lock)."""
         gen = self._gait
@@ -442,12 +470,23 @@ class Reference:
             self._map_changed()
             self._hmap = self._blend_hmap(s)
             self._hcoef_omega = None
+            self._event_cache = None
         if self._steer is not None:  # the sync owns omega; the output map still ramps
             self._omega = self._steer.advance(omega, self.dt)
-        if self._omega != self._hcoef_omega and self._hmap[0] > 0.0:
-            # The harmonic curves follow cadence: recomputed whenever omega moves.
-            self._hcoef = effective(self._hmap[1], self._hmap[2], self._omega)
-            self._hcoef_omega = self._omega
+        # Under the sync the curves follow its cadence estimate (the steering's base), not
+        # the phase-correcting offsets around it.
+        c = self._cadence
+        goal = self._steer.base if self._steer is not None else self._omega
+        if c[1] != goal:
+            k = self.dt / self.CADENCE_TAU_S
+            c[0] += k * (goal - c[0])
+            c[1] += k * (c[0] - c[1])
+            if abs(c[1] - goal) < 1e-9 and abs(c[0] - goal) < 1e-9:
+                c[0] = c[1] = goal
+        if c[1] != self._hcoef_omega and self._hmap[0] > 0.0:
+            # The harmonic curves follow cadence: recomputed whenever it moves.
+            self._hcoef = effective(self._hmap[1], self._hmap[2], c[1])
+            self._hcoef_omega = c[1]
 
     def _blend_hmap(self, s: float):
         (w0, b0, f0), (w1, b1, f1) = self._hmap_from, self._hmap_to

@@ -388,6 +388,18 @@ class Steer:
     shift: float = 0.0
 
 
+def map_offset(ref, event_phase: float) -> float:
+    """
+    Return where the output's hip event lies after ``event_phase`` (strides, wrapped).
+
+    ``ref``: the :class:`~cocpg_core.reference.Reference` (its ``hip_event_phase``); the
+    driving hip is the right one when ``event_phase`` is 0, the left one when 0.5.  0 for
+    the paper's map.
+    """
+    got = ref.hip_event_phase(0 if event_phase < 0.25 else 1)
+    return 0.0 if got is None else wrap(got - event_phase)
+
+
 def merge(first: Optional[Steer], then: Optional[Steer]) -> Optional[Steer]:
     """Return the steering of ``first`` followed by ``then``: the last target, both shifts."""
     if then is None or first is None:
@@ -421,6 +433,10 @@ class PhaseSync:
         self.config = config
         self.lock_tolerance = lock_tolerance
         self.event_phase = 0.0  # generator phase of the driving joint's maximum (left: 0.5)
+        # Where the output's own hip event lies after event_phase (strides): set by the
+        # caller from Reference.hip_event_phase (the harmonic map's skewed top), 0 for the
+        # paper's map.  The wearer's hip event is matched to the output's.
+        self.map_offset = 0.0
         self.detectors = (HipEvents(math.radians(config.hysteresis)),
                           HipEvents(math.radians(config.hysteresis)))
         self.f_hat: Optional[float] = None
@@ -753,13 +769,14 @@ class PhaseSync:
                 return None
             return Steer(self._base(latest[2] if latest else None), 0.0,
                          c.max_phase_correction)
-        e_k = wrap(phase_k - self._phi - c.phase_offset)
+        e_k = wrap(phase_k - self._phi - c.phase_offset - self.map_offset)
         self.phase_error = e_k
         if key == (0, 'top') or self.last_event is None:
             self.last_event = SyncEvent(t_k, e_k, f_meas, self.f_hat)
         stamp_now, phase_now, omega_now = latest
         base = self._base(omega_now)
-        e_now = wrap(phase_now - self.wearer_phase(stamp_now) - c.phase_offset)
+        e_now = wrap(phase_now - self.wearer_phase(stamp_now) - c.phase_offset
+                     - self.map_offset)
         if abs(e_k) <= self.lock_tolerance:
             self._locked = True
             # Acquired (gentle correction from now on) once well inside the tolerance.

@@ -17,10 +17,11 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .map_params import MapConfig
 from .params import CocpgParams
 from .reference import Reference
 from .strides import parabola_top
-from .sync import PhaseHistory, PhaseSync, STATES, SyncConfig, wrap
+from .sync import map_offset, PhaseHistory, PhaseSync, STATES, SyncConfig, wrap
 
 LOCK_TOLERANCE = 0.05  # strides: |phase error| within which a stride counts as locked
 
@@ -64,7 +65,8 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
              config: Optional[SyncConfig] = None, params: Optional[CocpgParams] = None,
              rate_hz: int = 1000, meas_rate_hz: int = 1000, joint: int = 0,
              faults: Sequence[Fault] = (), start_phase: float = 0.0,
-             sync_from: float = 0.0) -> Dict[str, np.ndarray]:
+             sync_from: float = 0.0, output_map: Optional[MapConfig] = None
+             ) -> Dict[str, np.ndarray]:
     """
     Run the generator for ``duration`` s against ``replay``; return the streams.
 
@@ -73,11 +75,13 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     (n, 4 rad, what was replayed, before faults), ``phase``, ``omega`` (Hz), ``f_hat``
     (the adapted frequency, Hz; NaN before the first), ``state``
     (index into ``cocpg_core.sync.STATES``), and ``events`` (rows: time, phase error,
-    frequency estimate).
+    frequency estimate).  ``output_map``: default the node's, the harmonic map
+    (``MapConfig()``); ``MapConfig(kind='paper')`` for the paper's.
     """
     config = config or SyncConfig()
     params = params or CocpgParams()
-    ref = Reference(params, rate_hz, enabled=False)
+    ref = Reference(params, rate_hz, enabled=False,
+                    output_map=MapConfig() if output_map is None else output_map)
     ref.reset_phase(start_phase)
     ref.set_enabled(True)
     history = PhaseHistory(rate_hz)
@@ -116,6 +120,8 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
                 frozen_value = None
             other = float(true[1 - joint]) if value == value else math.nan
             steer = None
+            if i % 50 == 0:  # (the node sets it at each batch of events)
+                ps.map_offset = map_offset(ref, ps.event_phase)
             if not skip:
                 steer = ps.sample(stamp, value, t + clock_shift, _Shifted(history, clock_shift),
                                   other)
@@ -417,6 +423,11 @@ def sync_figures(t, ref, heel, cadence, omega_t, omega, t_on: float, steady_from
     res['omega_max_ratio'] = float(ratio[on].max()) if on.any() else math.nan
     res['omega_min_ratio'] = float(ratio[on].min()) if on.any() else math.nan
     res['omega_steady_max_ratio'] = float(ratio[st].max()) if st.any() else math.nan
+    # Once omega has first come within 10 % of the cadence after enabling (before, it is
+    # the user's parameter, then the slew at sync.max_omega_rate to the first estimate).
+    near = np.flatnonzero(on & (np.abs(ratio - 1.0) <= 0.10))
+    res['omega_reached_max_ratio'] = (float(ratio[near[0]:].max()) if near.size
+                                      else math.nan)
     if limit_t is not None and len(limit_t):
         lt, lv = np.asarray(limit_t, float), np.asarray(limit, float)
         i0 = np.searchsorted(lt, steady_from)

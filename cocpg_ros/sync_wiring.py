@@ -15,7 +15,8 @@ to the ``omega`` parameter through the reference's ramp.
 import math
 from typing import Callable, Dict, List
 
-from cocpg_core.sync import merge, PhaseHistory, PhaseSync, STATES, SYNC_SPECS, SyncConfig
+from cocpg_core.sync import (map_offset, merge, PhaseHistory, PhaseSync, STATES, SYNC_SPECS,
+                             SyncConfig)
 from cocpg_ros.gait_io import JOINT_TOPIC
 from cocpg_ros.node_params import names, NODE_PARAMS
 from cocpg_ros.ros_params import declare_table
@@ -139,6 +140,8 @@ class SyncWiring:
         if steer is None and not events:
             return
         with self._lock:
+            if events:
+                self.ps.map_offset = map_offset(self._ref, self.ps.event_phase)
             for ev in events:
                 steer = merge(steer, self.ps.event(ev, self.history))
             if steer is not None:

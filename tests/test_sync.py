@@ -260,36 +260,40 @@ class _Jump(Replay):
         return super().tau(t) + (self.by if t >= self.at else 0.0)
 
 
-def test_after_a_dropout_with_the_wearer_elsewhere_it_rephases_and_relocks_in_3_strides(rec):
-    # A dropout, then the measurement comes back 0.45 stride away from where the sync ran
-    # free (a DAQ restarted, a wearer who stopped and went on): four events in a row are
-    # rejected, a new acquisition cross-fades the gait to the wearer's phase at once (no
-    # jump: every step within the limits), then the bounded law holds it.
+@pytest.mark.parametrize('jump', [0.3, 0.45, -0.3])
+def test_after_a_dropout_with_the_wearer_elsewhere_it_rephases_and_relocks(rec, jump):
+    # A dropout, then the measurement comes back ``jump`` of a stride away from where the
+    # sync ran free (a DAQ restarted, a wearer who stopped and went on): four events in a
+    # row are rejected, a new acquisition cross-fades the gait to the wearer's phase at once
+    # (no jump: every step within the limits), then the bounded law holds it.  omega stays
+    # within +-10 % of the cadence estimate all along: no racing, no waiting at half speed.
     f = stride_frequency(rec.t, rec.contacts)
-    replay = _Jump(rec, 1.0, 9.0, 0.45 / f)
+    replay = _Jump(rec, 1.0, 9.0, jump / f)
     out = simulate(replay, 20.0, sync_from=SYNC_FROM, faults=[Fault('dropout', 8.5, 0.5)])
     t, phase = out['t'], out['phase']
     steps = np.abs(wrap(np.diff(phase)))
     assert (steps[(t[1:] > 9.0) & (t[1:] < 12.0)] > 0.1).sum() == 1, 'one re-phase'
     events, errs = _errors(out, 9.0)
-    lock = strides_to_lock(errs)
-    assert lock is not None and lock <= 3, (lock, np.round(100 * errs))
-    # omega: within +10 % of the cadence estimate all along (no catching up at +40 %).
+    # Against the steady mean, as bench_sync counts it: the default (harmonic) map's hip
+    # curve is not the wearer's, so their hip maxima (parabola tops) sit 2-3 % apart when
+    # the sync has matched their top-quarter centroids.
+    lock = strides_to_lock(errs - np.nanmedian(errs[-5:]))
+    assert lock is not None and lock <= 3, (lock, np.round(100 * errs))  # seen 2-3
     m = t > 9.0
-    assert np.all(out['omega'][m] <= 1.1 * out['f_hat'][m] + 1e-9)
+    ratio = out['omega'][m] / out['f_hat'][m]
+    assert 0.9 - 1e-9 <= ratio.min() and ratio.max() <= 1.1 + 1e-9, (ratio.min(), ratio.max())
     _assert_within_limits(out)
 
 
-def test_without_rephase_the_same_error_is_waited_out_more_slowly(rec):
+def test_without_rephase_the_same_error_is_waited_out_at_half_speed(rec):
     f = stride_frequency(rec.t, rec.contacts)
-    replay = _Jump(rec, 1.0, 9.0, 0.45 / f)
+    replay = _Jump(rec, 1.0, 9.0, 0.3 / f)
     kw = {'sync_from': SYNC_FROM, 'faults': [Fault('dropout', 8.5, 0.5)]}
     slow = simulate(replay, 20.0, config=SyncConfig(rephase_above=0.5), **kw)
-    fast = simulate(replay, 20.0, **kw)
-    lock_slow = strides_to_lock(_errors(slow, 9.0)[1])
-    lock_fast = strides_to_lock(_errors(fast, 9.0)[1])
-    assert lock_fast is not None and (lock_slow is None or lock_slow > lock_fast), (
-        lock_fast, lock_slow)
+    m = slow['t'] > 9.0
+    ratio = slow['omega'][m] / slow['f_hat'][m]
+    assert ratio.min() < 0.6 and ratio.max() <= 1.1 + 1e-9  # sync.acquire_slowdown: 50 %
+    assert strides_to_lock(_errors(slow, 9.0)[1]) is not None
     _assert_within_limits(slow)
 
 
@@ -332,3 +336,28 @@ def test_rephase_shifts_the_phase_by_a_cross_fade_and_keeps_a_fault():
     ref.limiter.hold('a test fault')
     phase = ref.phase
     assert not ref.rephase(0.2) and ref.phase == phase and ref.fault == 'a test fault'
+
+
+@pytest.mark.parametrize('speed', [0.8, 1.2])
+def test_steady_walking_under_sync_with_the_harmonic_map_makes_no_limit_event(rec, speed):
+    # The harmonic curves follow the cadence estimate through a smooth lag, not the
+    # steering's omega: a kink of omega (its slew starting or stopping at each event) was an
+    # acceleration spike of the hips (up to 3500 rad/s^2 against the 150 allowed; 500-1200
+    # limit events in 14 s of steady walking before).
+    out = simulate(Replay(rec.t, rec.angles, [(0.0, speed)]), 24.0, sync_from=SYNC_FROM)
+    t, le = out['t'], out['limit_events']
+    assert le[-1] - le[np.searchsorted(t, 10.0)] == 0
+    _assert_within_limits(out)
+
+
+def test_the_sync_matches_the_wearers_hip_event_to_the_outputs_own():
+    from cocpg_core.map_params import MapConfig
+    from cocpg_core.output_map import top_centroid
+    harmonic = Reference(CocpgParams(omega=1.06), RATE, output_map=MapConfig())
+    paper = Reference(CocpgParams(omega=1.06), RATE)
+    for _ in range(3000):
+        harmonic.tick()
+    got = harmonic.hip_event_phase(0)
+    assert got == pytest.approx(top_centroid(MapConfig().at(1.06)[0]), abs=1e-3)
+    assert 0.02 < got < 0.1  # the population hip's top is skewed: after its maximum
+    assert paper.hip_event_phase(0) is None
