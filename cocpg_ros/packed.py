@@ -2,8 +2,9 @@
 Messages published as bytes: serialized once, then only their numbers rewritten in place.
 
 rclpy's ``Publisher.publish(msg)`` converts the Python message into its C struct on every call
-and then serializes it: for a ``JointState`` of 4 joints that is about 45 us of the 60 us a
-publish costs here (docs/BENCHMARKS.md, "Publishing pre-serialized messages").  A reference
+and then serializes it: for a ``JointState`` of 4 joints the bytes path takes about a third to
+a half of the message path's time in one process (``benchmarks/bench_publish.py``;
+docs/BENCHMARKS.md, "Publishing pre-serialized messages").  A reference
 stream changes only its stamp and its numbers, so :class:`Packed` serializes a template once
 (``rclpy.serialization.serialize_message``, the middleware's own CDR), finds where each
 number lies in it and, per sample, writes the new values there with ``struct.pack_into``;
