@@ -204,16 +204,42 @@ class PhaseHistory:
         return self.stamps[i], self.phases[i], self.omega
 
     def at(self, t: float) -> Optional[float]:
-        """Return the phase of the sample nearest ``t`` (s), or None if not held."""
+        """
+        Return the phase of the sample nearest ``t`` (s), or None if not held.
+
+        The samples are on one grid except across a re-anchor of the generator's time base
+        (a stall of its thread, docs/SAFETY.md L2): there the stamps jump forward and the
+        sample nearest ``t`` is found by bisection; a ``t`` inside such a jump gets the
+        phase of the last sample before it (the generator did not move meanwhile).
+        """
         if not self.count:
             return None
         last = (self.count - 1) % self.n
+        held = min(self.count, self.n)
         k = int(round((self.stamps[last] - t) * self.rate_hz))
-        if k < 0 or k >= min(self.count, self.n):
+        tol = 1.5 / self.rate_hz
+        if 0 <= k < held:
+            i = (last - k) % self.n
+            if abs(self.stamps[i] - t) <= tol:
+                return self.phases[i]
+        first = (last - held + 1) % self.n
+        if not self.stamps[first] - tol <= t <= self.stamps[last] + tol:
             return None
-        i = (last - k) % self.n
-        if abs(self.stamps[i] - t) > 1.5 / self.rate_hz:  # not on one grid (a re-anchor)
-            return None
+        st, n = self.stamps, self.n
+        lo, hi = 0, held - 1  # offsets from the oldest; stamps increase with them
+        while lo < hi:  # the last sample stamped at or before t (or the oldest)
+            mid = (lo + hi + 1) // 2
+            if st[(first + mid) % n] <= t:
+                lo = mid
+            else:
+                hi = mid - 1
+        i = (first + lo) % n
+        if lo + 1 < held:
+            j = (i + 1) % n
+            if abs(st[j] - t) < abs(st[i] - t) and abs(st[j] - t) <= tol:
+                i = j
+        if st[i] > t + tol:
+            return None  # (stamps not increasing: a clock reset; the sync resets itself)
         return self.phases[i]
 
 

@@ -361,3 +361,22 @@ def test_the_sync_matches_the_wearers_hip_event_to_the_outputs_own():
     assert got == pytest.approx(top_centroid(MapConfig().at(1.06)[0]), abs=1e-3)
     assert 0.02 < got < 0.1  # the population hip's top is skewed: after its maximum
     assert paper.hip_event_phase(0) is None
+
+
+def test_the_phase_history_is_read_across_a_re_anchor_of_the_time_base():
+    from cocpg_core.sync import PhaseHistory
+    h = PhaseHistory(1000.0, seconds=2.0)
+    t, phase = 10.0, 0.0
+    for i in range(1500):  # 1.5 s on the grid, then a stall of 0.3 s, then on again
+        if i == 800:
+            t += 0.3
+        h.record(t, phase, 1.0)
+        t += 0.001
+        phase = (phase + 0.001) % 1.0
+    assert h.at(10.2) == pytest.approx(0.2, abs=1e-9)  # before the jump, on the grid
+    # after the jump: the sample stamped t has the phase of its index
+    assert h.at(10.3 + 0.9) == pytest.approx(0.9, abs=1e-9)
+    assert h.at(10.3 + 0.9 + 0.0004) == pytest.approx(0.9, abs=1e-9)  # the nearest
+    # inside the jump: the last phase before it (the generator did not move)
+    assert h.at(10.95) == pytest.approx(0.799, abs=1e-9)
+    assert h.at(9.0) is None and h.at(12.5) is None
