@@ -27,7 +27,13 @@ a baseline at the same rates, each configuration in its own node process, in one
    timer's grid point (``now + time_until_next_call() - period``, rounded to the grid of the
    first call), which makes its receive delay comparable with the node's.  Same metrics
    except the node-side lateness; ratios cocpg_node / baseline for rate, CPU and p99 delay.
-6. Targets at 1 kHz, PASS or FAIL: rate >= 999.5 Hz (both the received and the stamp rate),
+6. With ``--commands HZ`` (the hand-off of issue 13): during the window a client process
+   (this script, ``--role commander``) sends the node HZ commands per second, alternately
+   ``set_parameters`` (omega between 0.90 and 0.91 Hz: validated by the executor, applied by
+   the sample thread) and ``~/enable true`` (a no-op command: the round trip alone), and
+   records each call's round trip; its median and p99 are reported.  The lateness and
+   receive delays are then those of a node taking commands.
+7. Targets at 1 kHz, PASS or FAIL: rate >= 999.5 Hz (both the received and the stamp rate),
    node-side p99 lateness <= 200 us (median over diagnostics messages), CPU <= 25 % of one
    core.
 
@@ -58,6 +64,7 @@ import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.utilities import get_rmw_implementation_identifier
 from sensor_msgs.msg import JointState
@@ -226,10 +233,64 @@ def run_baseline(rate_hz, out_dir):
     return 0
 
 
+# -- commander role -------------------------------------------------------------------------
+
+def run_commander(rate_hz, out_dir):
+    """
+    Send cocpg_node ``rate_hz`` commands per second until SIGINT; save the round trips.
+
+    Alternately ``set_parameters`` (omega 0.90 / 0.91 Hz) and ``~/enable true``, each call
+    waited for before the next; ``commands.npy`` (float64, one row per call: kind 0 for a
+    parameter set, 1 for enable; round trip in s; success 0/1) is written at exit.
+    """
+    from rcl_interfaces.srv import SetParameters
+    from std_srvs.srv import SetBool
+    rclpy.init()
+    node = Node('bench_commander')
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    params = node.create_client(SetParameters, '/cocpg/set_parameters')
+    enable = node.create_client(SetBool, '/cocpg/enable')
+    rows = []
+    try:
+        for c in (params, enable):
+            while not c.wait_for_service(timeout_sec=1.0):
+                pass
+        period = 1.0 / rate_hz
+        t_next = time.monotonic()
+        k = 0
+        while True:
+            if k % 2 == 0:
+                omega = 0.90 if k % 4 == 0 else 0.91
+                req = SetParameters.Request(parameters=[
+                    Parameter('omega', Parameter.Type.DOUBLE, omega).to_parameter_msg()])
+                client = params
+            else:
+                req, client = SetBool.Request(data=True), enable
+            t0 = time.perf_counter()
+            fut = client.call_async(req)
+            executor.spin_until_future_complete(fut, timeout_sec=5.0)
+            dt = time.perf_counter() - t0
+            res = fut.result()
+            ok = res is not None and (res.results[0].successful if k % 2 == 0 else res.success)
+            rows.append((k % 2, dt, float(ok)))
+            k += 1
+            t_next += period
+            time.sleep(max(t_next - time.monotonic(), 0.0))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        np.save(os.path.join(out_dir, 'commands.npy'),
+                np.array(rows, dtype=np.float64).reshape(-1, 3))
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 # -- main role ------------------------------------------------------------------------------
 
 
-def measure(kind, rate_hz, duration, warmup, tmp, node_params=()):
+def measure(kind, rate_hz, duration, warmup, tmp, node_params=(), commands_hz=0.0):
     """
     Run one configuration: subscriber, then node or baseline; warm up, measure, stop.
 
@@ -247,6 +308,8 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=()):
         Temporary directory for this run.
     node_params : sequence of str
         Extra ``NAME:=VALUE`` parameters for cocpg_node (``--node-param``).
+    commands_hz : float
+        Commands per second sent during the window (``--commands``; 0: none).
 
     Returns
     -------
@@ -302,6 +365,13 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=()):
             time.sleep(0.05)
         progress(f'{kind} at {rate_hz} Hz: first message after '
                  f'{time.monotonic() - start:.1f} s; warming up {warmup:g} s')
+        commander = None
+        if commands_hz > 0:
+            with open(os.path.join(out, 'commander.log'), 'w') as f:
+                commander = subprocess.Popen([sys.executable, me, '--role', 'commander',
+                                              '--out', out, '--rate', str(commands_hz)],
+                                             env=env, cwd=ROOT, stdout=f,
+                                             stderr=subprocess.STDOUT)
         time.sleep(warmup)
         c0, s0 = cpu_seconds(pub.pid), cpu_seconds(sub.pid)
         m0, t0_ns = time.monotonic(), time.time_ns()
@@ -312,6 +382,8 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=()):
         if pub.poll() is not None:
             raise RuntimeError(f'{kind} exited during the window\n{tail(pub_log)}')
     finally:
+        if commands_hz > 0 and commander is not None:
+            stop(commander, 'commander')
         stop(pub, kind)
         time.sleep(0.5)  # let the subscriber take what is still in flight
         stop(sub, 'subscriber')
@@ -323,9 +395,12 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=()):
         raise RuntimeError(f'the subscriber wrote no data ({e})\n{tail(sub_log)}') from None
     skipped_path = os.path.join(out, 'skipped.npy')
     skipped = np.load(skipped_path) if os.path.exists(skipped_path) else None
+    commands_path = os.path.join(out, 'commands.npy')
+    commands = np.load(commands_path) if os.path.exists(commands_path) else None
     progress(f'{kind} at {rate_hz} Hz: {len(ref)} messages and {len(diag)} diagnostics '
              'recorded in all')
-    return {'ref': ref, 'diag': diag, 'skipped': skipped, 't0_ns': t0_ns, 't1_ns': t1_ns,
+    return {'ref': ref, 'diag': diag, 'skipped': skipped, 'commands': commands,
+            't0_ns': t0_ns, 't1_ns': t1_ns,
             'cpu': 100.0 * (c1 - c0) / wall, 'sub_cpu': 100.0 * (s1 - s0) / wall}
 
 
@@ -358,6 +433,16 @@ def analyse(raw, rate_hz):
     nan = float('nan')
     m['diag_rate_med'] = float(np.median(col['achieved_rate_hz'])) if col else nan
     m['diag_rate_min'] = float(np.min(col['achieved_rate_hz'])) if col else nan
+    cmd = raw.get('commands')
+    if cmd is not None and len(cmd):
+        rt = cmd[:, 1] * 1e3
+        m.update(cmd_n=len(cmd), cmd_failed=int(np.count_nonzero(cmd[:, 2] == 0)),
+                 cmd_p50=float(np.median(rt)), cmd_p99=float(np.percentile(rt, 99)),
+                 cmd_set_p50=float(np.median(rt[cmd[:, 0] == 0])),
+                 cmd_enable_p50=float(np.median(rt[cmd[:, 0] == 1])))
+    else:
+        m.update(cmd_n=0, cmd_failed=0, cmd_p50=nan, cmd_p99=nan, cmd_set_p50=nan,
+                 cmd_enable_p50=nan)
     return m
 
 
@@ -386,6 +471,9 @@ ROWS = [
     ('Clock re-anchors / loop errors (node)', None, None),
     ('CPU of the publishing process (% of one core)', 'cpu', '.1f'),
     ('CPU of the subscriber (% of one core)', 'sub_cpu', '.1f'),
+    ('Commands sent (--commands) / failed', None, None),
+    ('Command round trip p50 / p99 (ms)', None, None),
+    ('Round trip p50: set omega / enable (ms)', None, None),
 ]
 
 
@@ -416,6 +504,12 @@ def cell(m, label, key, spec):
         return f'{m["bin_p50_min"]:.0f} / {m["bin_p50_max"]:.0f}'
     if label.startswith('Unique'):
         return f'{m["unique"]} / {m["expected"]}'
+    if label.startswith('Commands sent'):
+        return f'{m["cmd_n"]} / {m["cmd_failed"]}'
+    if label.startswith('Command round'):
+        return f'{fmt(m["cmd_p50"], ".2f")} / {fmt(m["cmd_p99"], ".2f")}'
+    if label.startswith('Round trip'):
+        return f'{fmt(m["cmd_set_p50"], ".2f")} / {fmt(m["cmd_enable_p50"], ".2f")}'
     if label.startswith('Node achieved'):
         if np.isnan(m['diag_rate_med']):
             return '-'
@@ -425,22 +519,29 @@ def cell(m, label, key, spec):
     return f'{m["reanchors"]} / {m["loop_errors"]}'
 
 
+def _pairs(ms, a, b):
+    """Return ``a / b`` of every trial in ``ms``, comma-separated (whole numbers)."""
+    return ', '.join(f'{fmt(m[a], ".0f")} / {fmt(m[b], ".0f")}' for m in ms)
+
+
 def print_repeats(trials, args):
     """Print every trial's CPU, loss and lateness, and the ratios of the medians."""
     names = {'cocpg': 'cocpg_node', 'baseline': 'bare rclpy timer', 'daq': 'daq_node',
-             'old': 'cocpg_node before issue 16'}
+             'old': 'cocpg_node of --old-tree'}
     print(f'{args.repeats} alternating repeats of {args.duration:g} s per configuration.')
     print()
     print('| Configuration | CPU per trial (% of one core) | CPU median | lost per trial | '
-          'node p99 lateness per trial (us) | load average per trial |')
-    print('|---|---|---:|---|---|---|')
+          'node p50 / p99 lateness per trial (us) | receive delay p50 / p99 per trial (us) '
+          '| command round trip p50 per trial (ms) | load average per trial |')
+    print('|---|---|---:|---|---|---|---|---|')
     med = {}
     for (kind, rate), ms in trials.items():
         cpu = [m['cpu'] for m in ms]
         med[kind, rate] = float(np.median(cpu))
         print(f'| {names[kind]} {rate} Hz | {", ".join(f"{c:.1f}" for c in cpu)} | '
               f'{med[kind, rate]:.1f} | {", ".join(str(m["lost"]) for m in ms)} | '
-              f'{", ".join(fmt(m["late_p99"], ".0f") for m in ms)} | '
+              f'{_pairs(ms, "late_p50", "late_p99")} | {_pairs(ms, "delay_p50", "delay_p99")} | '
+              f'{", ".join(fmt(m["cmd_p50"], ".2f") for m in ms)} | '
               f'{", ".join(format(m["load"], ".2f") for m in ms)} |')
     print()
     for rate in args.rates:
@@ -449,7 +550,7 @@ def print_repeats(trials, args):
                 print(f'- CPU {names[kind]} / bare timer at {rate} Hz (medians): '
                       f'{med[kind, rate] / med["baseline", rate]:.2f}')
         if ('old', rate) in med and ('cocpg', rate) in med:
-            print(f'- CPU cocpg_node / cocpg_node before issue 16 at {rate} Hz (medians): '
+            print(f'- CPU cocpg_node / cocpg_node of --old-tree at {rate} Hz (medians): '
                   f'{med["cocpg", rate] / med["old", rate]:.2f}')
     print()
 
@@ -492,16 +593,22 @@ def main(argv=None):
     parser.add_argument('--old-tree', metavar='DIR', default='',
                         help='a source tree of an earlier cocpg_node (e.g. from git archive '
                         'of a commit) for --kinds old')
-    parser.add_argument('--role', choices=('main', 'subscriber', 'baseline'), default='main',
+    parser.add_argument('--commands', type=float, default=0.0, metavar='HZ',
+                        help='send cocpg_node (and --kinds old) HZ commands per second during '
+                        'the window: set omega / ~/enable, alternately (default 0: none)')
+    parser.add_argument('--role', choices=('main', 'subscriber', 'baseline', 'commander'),
+                        default='main',
                         help=argparse.SUPPRESS)
     parser.add_argument('--out', help=argparse.SUPPRESS)
     parser.add_argument('--topic', help=argparse.SUPPRESS)
-    parser.add_argument('--rate', type=int, help=argparse.SUPPRESS)
+    parser.add_argument('--rate', type=float, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.role == 'subscriber':
         return run_subscriber(args.out, args.topic)
     if args.role == 'baseline':
-        return run_baseline(args.rate, args.out)
+        return run_baseline(int(args.rate), args.out)
+    if args.role == 'commander':
+        return run_commander(args.rate, args.out)
 
     OLD_TREE[0] = os.path.abspath(args.old_tree) if args.old_tree else ''
     if 'old' in args.kinds and not OLD_TREE[0]:
@@ -519,7 +626,8 @@ def main(argv=None):
                 for kind in order:
                     results[kind, rate] = analyse(
                         measure(kind, rate, args.duration, args.warmup, tmp,
-                                args.node_param if kind == 'cocpg' else ()), rate)
+                                args.node_param if kind in ('cocpg', 'old') else (),
+                                args.commands if kind in ('cocpg', 'old') else 0.0), rate)
                     m = results[kind, rate]
                     m['load'] = os.getloadavg()[0]
                     trials.setdefault((kind, rate), []).append(m)

@@ -15,7 +15,11 @@ Interface (docs/NODE.md):
 The samples are computed by a thread that sleeps to absolute deadlines; which samples are
 due is decided by the node's clock (ROS time, so ``use_sim_time`` works): sample k stands
 for ``t0 + k / rate_hz`` and carries that stamp, and a late wake-up publishes every sample
-that fell due, so model time never drifts from the clock.
+that fell due, so model time never drifts from the clock.  That thread owns the reference:
+the executor hands it commands (parameter changes, services, the sync's steering) through a
+queue it takes between samples, never a lock (cocpg_ros/handoff.py).  The node starts the
+thread at its first spin, so ``rclpy.spin(CocpgNode())`` and any executor (composition)
+work as ``cocpg_node`` (run_node) does.
 """
 
 from concurrent.futures import ProcessPoolExecutor
@@ -23,7 +27,6 @@ import math
 import multiprocessing
 import os
 import sys
-import threading
 import time
 from typing import List, Optional
 
@@ -33,10 +36,11 @@ from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapCon
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
                                   Limits, Reference)
-from cocpg_ros.fixed_rate import FixedRateLoop, run_node
+from cocpg_ros.fixed_rate import FixedRateLoop, GIL_SWITCH_INTERVAL_S, run_node
+from cocpg_ros.handoff import Handoff, HandoffTimeout
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
                                    NODE_PARAMS, ordered, PARAMS)
-from cocpg_ros.ros_params import declare_table
+from cocpg_ros.ros_params import declare_table, guard_parameter_services
 from cocpg_ros.start_pose import START_POSES, StartPose
 from cocpg_ros.sync_wiring import SyncWiring
 from cocpg_ros.worker import init_worker, stop_pool, stop_signals_blocked
@@ -93,6 +97,7 @@ LIMIT_NAMES = ('position_limits', 'max_velocity', 'max_acceleration')
 START_ALIGN_S = 0.5  # s: how long a start may wait for the latest measurement to arrive
 START_SLACK_NS = 100_000  # ns: stamp jitter allowed in that wait
 STANDING_TOLERANCE = 1e-9  # rad: the output is at the standing pose (and 1e-6 rad/s: still)
+SHUTDOWN_POLL_S = 0.1  # longest wait of shutdown_done() for the sample thread's answer (s)
 
 
 class ConfigError(ValueError):
@@ -124,14 +129,20 @@ class CocpgNode(Node):
         cfg = self._config_from({})
         self.rate_hz = int(self.get_parameter('rate_hz').value)
         self.joint_names = list(self.get_parameter('joint_names').value)
-        self._lock = threading.Lock()
+        # The sample thread owns the reference; the executor hands it commands
+        # (cocpg_ros/handoff.py), run directly while the thread does not run.
+        self._sampler = None
+        self._commands = Handoff(self._loop_running, on_error=self._command_failed)
         self._ref = Reference(cfg['params'], self.rate_hz, cfg['transition_time'],
                               cfg['limits'], cfg['standing_pose'],
                               enabled=bool(self.get_parameter('start_enabled').value),
                               output_map=cfg['output_map'])
         self._perturbation = cfg['perturbation']
         self._pending = None
-        self._sync = SyncWiring(self, self._lock, self._ref, cfg['sync'])
+        # The configuration accepted last (executor thread): what checks that span
+        # parameters compare with, whether or not the sample thread has applied it yet.
+        self._accepted = cfg
+        self._sync = SyncWiring(self, self._commands, self._ref, cfg['sync'])
         # Publishing (issue 14): samples go out only while _publishing; a node that wants to
         # publish (not managed, or active) and has no start pose yet waits for one.
         self._start = StartPose(self, self.joint_names, cfg['start_pose'])
@@ -169,14 +180,20 @@ class CocpgNode(Node):
         self._msg.name = self.joint_names
         self._phase_msg = Float64()
         self._cmd_msg = Float64MultiArray()
-        # The sample loop (its statistics are read by the diagnostics timer).
+        # The sample loop (its statistics are read by the diagnostics timer); it takes the
+        # executor's commands after each wake-up's samples.
         self._sampler = FixedRateLoop(self, self.rate_hz, self._publish_sample, 'cocpg_loop',
-                                      int(self.get_parameter('realtime_priority').value))
+                                      int(self.get_parameter('realtime_priority').value),
+                                      between=self._commands.drain)
         self._limit_events_seen = 0  # limit events at the last diagnostics
         self._fault_logged = False
         self._pool = None
         self._stopping = False  # set by begin_shutdown: walking is refused from then on
         self.create_timer(1.0, self._publish_diagnostics)
+        guard_parameter_services(self)
+        # The first spin starts the sample loop (rclpy.spin(node), an executor the node was
+        # added to); run_node starts it before spinning, and then this does nothing.
+        self._autostart = self.create_timer(0.001, self._start_on_spin)
 
     # -- parameters ------------------------------------------------------------------------
 
@@ -312,7 +329,7 @@ class CocpgNode(Node):
             return ''
         if self.get_parameter('allow_widening_limits').value:
             return ''
-        wider = widenings(self._ref.limits, limits)
+        wider = widenings(self._accepted['limits'], limits)
         if not wider:
             return ''
         return ('live changes may only narrow the limits: ' + '; '.join(wider) + '. Widening '
@@ -323,16 +340,45 @@ class CocpgNode(Node):
         cfg, self._pending = self._pending, None
         if cfg is None:
             return
-        with self._lock:
-            self._ref.limits = cfg['limits']
-            self._ref.standing_pose = tuple(cfg['standing_pose'])
-            self._ref.set_transition_time(cfg['transition_time'])
-            self._ref.set_params(cfg['params'])
-            self._ref.set_output_map(cfg['output_map'])
-            self._perturbation = cfg['perturbation']
+        # Accepted: the sample thread applies it before its next sample; the answer of the
+        # set call waits for that (a command posted, not called: an accepted change is never
+        # taken back).
+        self._accepted = cfg
+        applied = self._commands.post(self._apply_config, cfg)
         self._sync.apply(cfg['sync'])
         self.get_logger().info('parameters changed: ' + ', '.join(
             f'{p.name}={p.value}' for p in parameters))
+        if not applied.done.wait(self._commands.timeout_s):
+            self.get_logger().warning('the sample thread has not applied the parameters yet')
+
+    def _apply_config(self, cfg: dict) -> None:
+        """Apply a validated configuration to the reference (the sample thread)."""
+        ref = self._ref
+        ref.limits = cfg['limits']
+        ref.standing_pose = tuple(cfg['standing_pose'])
+        ref.set_transition_time(cfg['transition_time'])
+        ref.set_params(cfg['params'])
+        ref.set_output_map(cfg['output_map'])
+        self._perturbation = cfg['perturbation']
+
+    # -- the hand-off to the sample thread (cocpg_ros/handoff.py) --------------------------
+
+    def _loop_running(self) -> bool:
+        return self._sampler is not None and self._sampler.alive
+
+    def _command_failed(self, cmd) -> None:
+        # A posted command raised on the sample thread (nobody waits for its answer).
+        if self._commands.failed <= 10 or self._commands.failed % 1000 == 0:
+            self.get_logger().error(f'a command failed on the sample thread '
+                                    f'({self._commands.failed} so far): {cmd.error!r}')
+
+    def _answer(self, response, command):
+        """Run ``command()`` (it returns success, message) on the sample thread; answer."""
+        try:
+            response.success, response.message = self._commands.call(command)
+        except HandoffTimeout as e:
+            response.success, response.message = False, f'not applied: {e}'
+        return response
 
     # -- services --------------------------------------------------------------------------
 
@@ -352,31 +398,30 @@ class CocpgNode(Node):
     def _srv_reset_phase(self, request, response):
         if self._refused(response):
             return response
-        with self._lock:
-            self._ref.reset_phase(0.0)
-            enabled = self._ref.enabled
+        return self._answer(response, self._reset_phase)
+
+    def _reset_phase(self):
+        ref = self._ref
+        ref.reset_phase(0.0)
         self._fault_logged = False
-        response.success = True
-        response.message = (f'blending to phase 0 over {self._ref.transition_time:g} s' if enabled
-                            else 'phase set to 0; the gait starts there when enabled')
-        return response
+        return True, (f'blending to phase 0 over {ref.transition_time:g} s' if ref.enabled
+                      else 'phase set to 0; the gait starts there when enabled')
 
     def _srv_perturb(self, request, response):
         if self._refused(response):
             return response
-        with self._lock:
-            if not self._ref.enabled:
-                response.success, response.message = False, 'not applied: the gait is disabled'
-                return response
-            try:
-                self._ref.perturb(self._perturbation)
-            except ValueError as e:
-                response.success, response.message = False, f'not applied: {e}'
-                return response
-        response.success = True
-        response.message = (f'pulse {self._perturbation} (model coordinates) blended in over '
-                            f'{self._ref.transition_time:g} s')
-        return response
+        return self._answer(response, self._perturb)
+
+    def _perturb(self):
+        ref = self._ref
+        if not ref.enabled:
+            return False, 'not applied: the gait is disabled'
+        try:
+            ref.perturb(self._perturbation)
+        except ValueError as e:
+            return False, f'not applied: {e}'
+        return True, (f'pulse {self._perturbation} (model coordinates) blended in over '
+                      f'{ref.transition_time:g} s')
 
     def _srv_enable(self, request, response):
         if self._refused(response):
@@ -399,17 +444,23 @@ class CocpgNode(Node):
         ``max_blend_s`` caps the blend's duration (and transition_time from then on).
         """
         walking = bool(walking)
-        with self._lock:
-            if walking and self._stopping:
-                return False, 'refused: the node is shutting down (blending to standing)'
-            if max_blend_s is not None and self._ref.transition_time > max_blend_s:
-                self._ref.set_transition_time(max_blend_s)
-            was = self._ref.enabled
-            self._ref.set_enabled(walking)
-            seconds = self._ref.transition_time
-        what = 'walking' if walking else 'standing'
-        return True, (f'already {what}' if was == walking else
-                      f'blending to {what} over {seconds:g} s')
+        if walking and self._stopping:
+            return False, 'refused: the node is shutting down (blending to standing)'
+
+        def switch():
+            ref = self._ref
+            if max_blend_s is not None and ref.transition_time > max_blend_s:
+                ref.set_transition_time(max_blend_s)
+            was = ref.enabled
+            ref.set_enabled(walking)
+            what = 'walking' if walking else 'standing'
+            return True, (f'already {what}' if was == walking else
+                          f'blending to {what} over {ref.transition_time:g} s')
+
+        try:
+            return self._commands.call(switch)
+        except HandoffTimeout as e:
+            return False, f'not applied: {e}'
 
     def begin_shutdown(self) -> float:
         """
@@ -439,15 +490,22 @@ class CocpgNode(Node):
 
     def shutdown_done(self) -> bool:
         """Return True once the blend of :meth:`begin_shutdown` is over (or cannot run)."""
-        ref = self._ref
-        if ref.fault is not None or self._nothing_to_blend():
+        if self._ref.fault is not None or self._nothing_to_blend():
             return True
+        try:
+            return self._commands.call_within(SHUTDOWN_POLL_S, self._at_rest)
+        except HandoffTimeout:
+            return False  # asked again at the next poll
+
+    def _at_rest(self) -> bool:
         # At the standing pose and at rest (not ``in_transition``: that also counts ramps of
         # omega, which the sync may restart while the replay stops beside us).
-        return (not ref.enabled
-                and all(abs(p - q * DEG) < SHUTDOWN_REST_POSE for p, q in
-                        zip(ref.position, ref.standing_pose))
-                and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)
+        ref = self._ref
+        return ref.fault is not None or (
+            not ref.enabled
+            and all(abs(p - q * DEG) < SHUTDOWN_REST_POSE for p, q in
+                    zip(ref.position, ref.standing_pose))
+            and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)
 
     # -- start and stop (issue 14) ---------------------------------------------------------
 
@@ -463,17 +521,22 @@ class CocpgNode(Node):
 
     def standing_reached(self) -> bool:
         """Return True once the output stands still at the standing pose (or holds a fault)."""
-        with self._lock:
-            ref = self._ref
-            if ref.fault is not None:
-                return True  # holding with zero speed
-            if ref.enabled or ref.in_transition:
-                return False
-            lim = ref.limits
-            goal = [min(max(v * DEG, lo), hi) for v, lo, hi in
-                    zip(ref.standing_pose, lim.lower, lim.upper)]
-            return (all(abs(p - g) <= STANDING_TOLERANCE for p, g in zip(ref.position, goal))
-                    and all(abs(v) <= 1e3 * STANDING_TOLERANCE for v in ref.velocity))
+        try:
+            return self._commands.call(self._standing_now)
+        except HandoffTimeout:
+            return False
+
+    def _standing_now(self) -> bool:
+        ref = self._ref
+        if ref.fault is not None:
+            return True  # holding with zero speed
+        if ref.enabled or ref.in_transition:
+            return False
+        lim = ref.limits
+        goal = [min(max(v * DEG, lo), hi) for v, lo, hi in
+                zip(ref.standing_pose, lim.lower, lim.upper)]
+        return (all(abs(p - g) <= STANDING_TOLERANCE for p, g in zip(ref.position, goal))
+                and all(abs(v) <= 1e3 * STANDING_TOLERANCE for v in ref.velocity))
 
     def _start_check(self) -> str:
         """Return why the output cannot start from its start pose now ('' if it can)."""
@@ -509,9 +572,8 @@ class CocpgNode(Node):
             behind = stamp_ns - stamp > self._start.interval_ns + START_SLACK_NS
             if (ahead or behind) and now - self._align_since < START_ALIGN_S:
                 return 'waiting for the latest measurement'
-        with self._lock:
-            self._ref.restart(pose, self._walk_on_start)
-            self._publishing = True
+        self._ref.restart(pose, self._walk_on_start)  # the sample thread: its own reference
+        self._publishing = True
         self._start_problem = ''
         self._start_kinds_logged = set()
         if pose is None:
@@ -532,7 +594,9 @@ class CocpgNode(Node):
         while self._publishing and not self.standing_reached() and time.monotonic() < t_end:
             time.sleep(0.005)
         reached = self.standing_reached()
-        with self._lock:
+        try:  # between two samples, so that the last one published stood still
+            self._commands.call(setattr, self, '_publishing', False)
+        except HandoffTimeout:
             self._publishing = False
         if not reached:
             self.get_logger().warning(f'stopped publishing before standing still (after '
@@ -543,15 +607,39 @@ class CocpgNode(Node):
     # -- the loop --------------------------------------------------------------------------
 
     def start(self) -> None:
-        """Start the sample thread (and warm up the calibration worker)."""
+        """
+        Start the sample thread and warm up the calibration worker; again: nothing.
+
+        Called by the first spin (``rclpy.spin(node)``, any executor) or by run_node.  Lowers
+        the process's GIL switch interval to ``GIL_SWITCH_INTERVAL_S`` if it is longer (the
+        sample thread shares the GIL with every executor thread of the process).
+        """
+        self._autostart.cancel()
+        if self._sampler.running and self._sampler.alive:
+            return
+        if sys.getswitchinterval() > GIL_SWITCH_INTERVAL_S:
+            sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self._sampler.start()
-        self._start_pool()
+        if self._pool is None:
+            self._start_pool()
+
+    def _start_on_spin(self) -> None:
+        self._autostart.cancel()
+        if not self._sampler.running and self.context.ok():
+            self.start()
 
     def stop(self) -> None:
-        """Stop the sample thread and the calibration worker."""
+        """Stop the sample thread and the calibration worker (again: nothing)."""
+        self._autostart.cancel()
         self._sampler.stop()
         if self._pool is not None:
             stop_pool(self._pool)
+            self._pool = None
+
+    def destroy_node(self):
+        """Stop the sample loop and the worker, then destroy the node."""
+        self.stop()
+        return super().destroy_node()
 
     _fill = None  # the message fields _publish_sample fills in place, set at its first call
 
@@ -559,11 +647,11 @@ class CocpgNode(Node):
         if not self._publishing:
             if not self._want_publishing or self._try_start(stamp_ns):
                 return
-        with self._lock:
-            pos, vel = self._ref.tick()
-            phase = self._ref.phase
-            fault = self._ref.fault
-            self._sync.history.record(stamp_ns * 1e-9, phase, self._ref.omega)
+        ref = self._ref  # the sample thread's own: no lock (commands come between samples)
+        pos, vel = ref.tick()
+        phase = ref.phase
+        fault = ref.fault
+        self._sync.record(stamp_ns * 1e-9, phase, ref.omega)
         if fault and not self._fault_logged:
             self.get_logger().error(f'holding the last safe reference: {fault}')
             self._fault_logged = True
@@ -598,8 +686,11 @@ class CocpgNode(Node):
     def _publish_diagnostics(self):
         self._start.listen(self._listening())
         loop_level, loop_problems, loop_values = self._sampler.health()
-        with self._lock:  # one consistent snapshot; the sample thread writes these
-            st = self._ref.status()
+        try:  # one consistent snapshot, taken by the sample thread between two samples
+            st = self._commands.call(self._ref.status)
+        except HandoffTimeout as e:
+            self._publish_loop_error(f'no status: {e}', loop_values)
+            return
         lim, lim_prev = st['limit_events'], self._limit_events_seen
         self._limit_events_seen = lim
 
@@ -636,9 +727,20 @@ class CocpgNode(Node):
             'omega_hz': f'{st["omega"]:.4f}', 'phase': f'{st["phase"]:.3f}',
             'publishing': str(self._publishing), 'start_pose': self._start.mode,
             'braking': ','.join(j for j, b in zip(JOINTS, st['braking']) if b) or '-',
+            'commands_taken': str(self._commands.applied),
+            'command_errors': str(self._commands.failed),
         })
         values.update(self._sync.diagnostics())
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        self._publish_status(status)
+
+    def _publish_loop_error(self, message: str, values: dict) -> None:
+        self._publish_status(DiagnosticStatus(
+            level=DiagnosticStatus.ERROR, name=f'{self.get_name()}: reference generator',
+            message=message, hardware_id=self.get_fully_qualified_name(),
+            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+
+    def _publish_status(self, status) -> None:
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._pub_diag.publish(arr)

@@ -103,13 +103,19 @@ class FixedRateLoop:
     (deque of the last ``LATENESS_WINDOW`` lateness values in s: the clock at wake-up minus
     the stamp of the first due sample), ``spin_s`` (the spin before each deadline now in
     use) and ``wake_errors`` (the last ``SPIN_WINDOW`` errors of the sleep alone, s).
+
+    ``between()``, if given, runs on the loop's thread after each wake-up's samples, before
+    it sleeps to the next (on sim time after every poll, due samples or not): where
+    cocpg_node's sample thread takes the executor's commands (cocpg_ros/handoff.py), in the
+    time left before the next deadline rather than before a sample goes out.
     """
 
     def __init__(self, node, rate_hz: int, emit: Callable[[int], None], name: str,
-                 realtime_priority: int = 0):
+                 realtime_priority: int = 0, between: Optional[Callable[[], None]] = None):
         self.node = node
         self.rate_hz = int(rate_hz)
         self.emit = emit
+        self.between = between
         self.name = name
         self.realtime_priority = int(realtime_priority)
         self.lateness = deque(maxlen=LATENESS_WINDOW)
@@ -124,7 +130,9 @@ class FixedRateLoop:
         self._health_window = (time.monotonic(), 0)  # (time, samples) at the last health()
 
     def start(self) -> None:
-        """Start the thread."""
+        """Start the thread (once: a running loop is left as it is)."""
+        if self.running and self.alive:
+            return
         self._health_window = (time.monotonic(), self.samples)
         self.running = True
         self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
@@ -252,6 +260,15 @@ class FixedRateLoop:
                     if self.errors <= 3:
                         self.node.get_logger().error(f'a sample failed: {e!r}')
                 k += 1
+            if self.between is not None:
+                try:
+                    self.between()
+                except Exception as e:  # noqa: B902 - as for a sample
+                    if not self.node.context.ok() or not self.running:
+                        return
+                    self.errors += 1
+                    if self.errors <= 3:
+                        self.node.get_logger().error(f'between samples: {e!r}')
 
 
 def spin(node, until: Optional[Callable[[], bool]] = None) -> None:

@@ -33,6 +33,7 @@ import sys
 
 from cocpg_ros.cocpg_node import CocpgNode, ConfigError
 from cocpg_ros.fixed_rate import run_node
+from cocpg_ros.handoff import HandoffTimeout
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 # The deactivate blend may take this much longer than transition_time (the limits may slow
@@ -76,10 +77,19 @@ class CocpgLifecycleNode(CocpgNode, LifecycleNode):
             self.get_logger().error(f'configure refused: {e}')
             self._start_problem = f'configure refused: {e}'
             return TransitionCallbackReturn.FAILURE
-        with self._lock:
+        self._accepted = cfg
+
+        def back_to_start():  # on the sample thread, between two samples
             self._ref.limits = cfg['limits']
             self._ref.set_params(cfg['params'])
             self._ref.restart(None, False)
+
+        try:
+            self._commands.call(back_to_start)
+        except HandoffTimeout as e:
+            self.get_logger().error(f'configure refused: {e}')
+            self._start_problem = f'configure refused: {e}'
+            return TransitionCallbackReturn.FAILURE
         self._configured = True
         self._start_problem = ''
         self._start.listen(True)

@@ -72,7 +72,7 @@ def guard_parameter_services(node) -> None:
     decades and, with no /clock, the samples stop.  Each parameter is checked here first: a
     bad one gets ``successful=False`` and a reason saying what was wrong and what is
     allowed; the others go to rclpy as before.  For nodes that do not allow undeclared
-    parameters (both of ours).
+    parameters (both of ours).  Guarding twice changes nothing.
     """
     from rcl_interfaces.msg import SetParametersResult
     from rcl_interfaces.srv import SetParameters, SetParametersAtomically
@@ -101,7 +101,12 @@ def guard_parameter_services(node) -> None:
         return callback
 
     for srv in node.services:
+        if getattr(srv.callback, 'guarded', False):
+            continue  # guarded already (the node guards itself; run_node asks again)
         if srv.srv_type is SetParameters:
             srv.callback = one_by_one(srv.callback)
         elif srv.srv_type is SetParametersAtomically:
             srv.callback = atomically(srv.callback)
+        else:
+            continue
+        srv.callback.guarded = True

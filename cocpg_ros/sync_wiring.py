@@ -4,14 +4,16 @@ The node side of the sync with the wearer (cocpg_core/sync.py): parameters, topi
 With ``sync.enabled`` the node subscribes to the measured joint states (``/daq/joint_states``,
 remappable) and feeds the driving hip (``sync.joint``) and, with ``sync.both_hips``, the other
 hip to a :class:`~cocpg_core.sync.PhaseSync` in the subscription callback (the executor
-thread); a gait event's steering goes to the reference under the node's lock, which the
-sample thread also takes, so the sample thread only records its phase (a few list stores per
-sample).
+thread); a gait event's steering goes to the reference as a command the sample thread
+takes between two samples (cocpg_ros/handoff.py), and the sample thread hands its phase per
+sample back through a bounded queue that the executor moves into the
+:class:`~cocpg_core.sync.PhaseHistory` before it reads it: no lock between the two threads.
 A 10 Hz timer detects dropouts and publishes ``~/sync`` (std_msgs/Float64MultiArray, laid
 out as ``SYNC_FIELDS``); the diagnostics carry the same figures.  Disabling hands omega back
 to the ``omega`` parameter through the reference's ramp.
 """
 
+from collections import deque
 import math
 from typing import Callable, Dict, List
 
@@ -52,11 +54,13 @@ class SyncWiring:
                              f'{joint_names[1]!r}, got {joint!r}')
         return {'config': cfg, 'enabled': bool(value(PREFIX + 'enabled')), 'joint': joint}
 
-    def __init__(self, node, lock, ref, cfg: dict):
+    def __init__(self, node, commands, ref, cfg: dict):
         self.node = node
-        self._lock = lock
+        self._commands = commands  # to the sample thread (a cocpg_ros.handoff.Handoff)
         self._ref = ref
+        # The executor's own; fed from what the sample thread recorded (record()).
         self.history = PhaseHistory(ref.rate_hz)
+        self._recorded = deque(maxlen=self.history.n)
         self.ps = PhaseSync(cfg['config'])
         self.enabled = False
         self.joint = cfg['joint']
@@ -95,13 +99,24 @@ class SyncWiring:
             self.node.destroy_subscription(self._sub)
             self._sub = None
             self.ps.stop()
-            with self._lock:
-                self._ref.release_omega()
+            self._commands.post(self._ref.release_omega)
             self.node.get_logger().info('sync off: omega returns to its parameter')
 
     def _event_phase(self) -> float:
         # The right hip's maximum is the generator's phase 0, the left one's phase 0.5.
         return 0.0 if self.joint == self.node.joint_names_param()[0] else 0.5
+
+    # -- the generator's phase, from the sample thread ------------------------------------
+
+    def record(self, stamp: float, phase: float, omega: float) -> None:
+        """Keep a published sample's stamp (s), phase and omega (Hz) (the sample thread)."""
+        self._recorded.append((stamp, phase, omega))
+
+    def _take_history(self) -> None:
+        """Move what the sample thread recorded into the history (the executor thread)."""
+        recorded, history = self._recorded, self.history
+        while recorded:
+            history.record(*recorded.popleft())
 
     # -- measurements --------------------------------------------------------------------
 
@@ -138,26 +153,25 @@ class SyncWiring:
         steer, events = ps.measure(stamp, value, self._now(), self._ref.omega, other)
         if steer is None and not events:
             return
-        with self._lock:
-            for ev in events:
-                steer = self.ps.event(ev, self.history) or steer
-            if steer is not None:
-                self._steer(steer)
+        self._take_history()
+        for ev in events:
+            steer = self.ps.event(ev, self.history) or steer
+        if steer is not None:
+            self._steer(steer)
         if events:
             self._publish()
 
     def _steer(self, steer) -> None:
         c = self.ps.config
-        self._ref.steer_omega(steer.base, steer.debt, c.omega_min, c.omega_max,
-                              c.max_omega_rate, steer.max_offset)
+        self._commands.post(self._ref.steer_omega, steer.base, steer.debt, c.omega_min,
+                            c.omega_max, c.max_omega_rate, steer.max_offset)
 
     def _check(self) -> None:
         if not self.enabled:
             return
         steer = self.ps.check(self._now(), self._ref.omega)
         if steer is not None:
-            with self._lock:
-                self._steer(steer)
+            self._steer(steer)
         warning = self.warning()
         if warning and warning != self._warned:
             self.node.get_logger().warning(warning)

@@ -1,0 +1,289 @@
+"""
+cocpg_node in the test's own process: spun by any executor, and its parameter checks.
+
+rclpy's own test style (a ``Context`` of the test's own, the node built with ``context=``,
+real rclpy and DDS, no subprocess): milliseconds per parameter case instead of seconds.
+The subprocess tests (tests/test_node.py and others) keep what needs a process: the command
+line, the params file at start, signals, clients in other processes.
+"""
+
+import math
+import multiprocessing
+import threading
+import time
+
+from cocpg_ros.cocpg_node import CocpgNode
+from cocpg_ros.node_params import PARAMS
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+PERIOD_NS = 1_000_000  # the default rate_hz, 1 kHz
+
+
+class Listener:
+    """A node of the test's own that keeps the header stamps of ``/cocpg/reference``."""
+
+    def __init__(self, context):
+        self.node = Node('test_listener', context=context)
+        self.stamps = []
+        qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(JointState, '/cocpg/reference', self._take, qos)
+
+    def _take(self, msg):
+        self.stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+
+    def call(self, executor, srv_type, name, request, timeout=10.0):
+        """Call a service of the node while ``executor`` spins in another thread."""
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout)
+        fut = client.call_async(request)
+        t_end = time.monotonic() + timeout
+        while not fut.done() and time.monotonic() < t_end:
+            time.sleep(0.002)
+        self.node.destroy_client(client)
+        assert fut.done(), f'no answer from {name}'
+        return fut.result()
+
+
+def _assert_on_the_grid(stamps, seconds):
+    """Stamps on one 1 ms grid, increasing, and most of the samples of ``seconds`` there."""
+    s = np.array(stamps, dtype=np.int64)
+    steps = np.diff(s)
+    assert np.all(steps > 0), 'stamps must increase'
+    # On one grid; a re-anchor after a stall of a loaded machine (> 0.25 s) may move it.
+    off = steps[steps % PERIOD_NS != 0]
+    assert np.all(off > 250 * PERIOD_NS), off[:5]
+    assert len(s) >= 0.5 * seconds * 1e9 / PERIOD_NS, len(s)
+
+
+def _no_worker_left(timeout=5.0):
+    t_end = time.monotonic() + timeout
+    while multiprocessing.active_children() and time.monotonic() < t_end:
+        time.sleep(0.05)
+    return not multiprocessing.active_children()
+
+
+def test_a_node_built_but_not_spun_runs_no_loop():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = CocpgNode(context=ctx)
+        time.sleep(0.1)
+        assert not node._sampler.running and not node._sampler.alive
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_rclpy_spin_of_the_node_publishes_on_its_grid_and_stops_with_the_context():
+    # What a user writes: rclpy.init(); rclpy.spin(CocpgNode()) (here stopped from a thread
+    # by rclpy.shutdown(), as Ctrl-C under rclpy's own signal handler does).
+    rclpy.init()
+    node = CocpgNode()
+    listener = Listener(node.context)
+    stopper = threading.Timer(2.5, rclpy.shutdown)
+    stopper.start()
+    spinner = threading.Thread(target=_spin_listener, args=(listener,), daemon=True)
+    spinner.start()
+    try:
+        rclpy.spin(node)
+    except ExternalShutdownException:
+        pass
+    finally:
+        stopper.cancel()
+        node._sampler._thread.join(timeout=2.0)
+        alive_after_shutdown = node._sampler.alive
+        node.destroy_node()
+        listener.node.destroy_node()
+        rclpy.try_shutdown()
+    spinner.join(timeout=2.0)
+    assert not alive_after_shutdown  # the loop ended with the context
+    assert node._sampler.samples > 0 and node._sampler.errors == 0
+    _assert_on_the_grid(listener.stamps, 1.5)
+    assert _no_worker_left()  # the calibration worker was ended
+
+
+def _spin_listener(listener):
+    from rclpy.executors import SingleThreadedExecutor
+    executor = SingleThreadedExecutor(context=listener.node.context)
+    executor.add_node(listener.node)
+    try:
+        while listener.node.context.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except ExternalShutdownException:
+        pass
+
+
+@pytest.fixture(scope='module')
+def running():
+    """Yield the node and a listener in one MultiThreadedExecutor (composition), spinning."""
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = CocpgNode(context=ctx)
+    listener = Listener(ctx)
+    executor = MultiThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    executor.add_node(listener.node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    t_end = time.monotonic() + 20.0
+    while len(listener.stamps) < 200 and time.monotonic() < t_end:
+        time.sleep(0.01)
+    yield node, listener, executor
+    executor.shutdown(timeout_sec=2.0)
+    node.destroy_node()
+    listener.node.destroy_node()
+    rclpy.shutdown(context=ctx)
+    thread.join(timeout=2.0)
+
+
+def test_an_executor_of_several_nodes_spins_it_and_destroying_it_stops_its_loop():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = CocpgNode(context=ctx)
+    listener = Listener(ctx)
+    executor = MultiThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    executor.add_node(listener.node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        time.sleep(2.0)
+        assert node._sampler.alive
+        executor.remove_node(node)
+        node.destroy_node()  # a component unloaded while the executor runs on
+        destroyed_ns = time.time_ns()
+        assert not node._sampler.alive and node._pool is None
+        time.sleep(0.5)  # what was in flight arrives; nothing newer may
+        # A sample is stamped with its time, before it is published (system clock).
+        assert max(listener.stamps) <= destroyed_ns
+    finally:
+        executor.shutdown(timeout_sec=2.0)
+        listener.node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        thread.join(timeout=2.0)
+    _assert_on_the_grid(listener.stamps, 1.0)
+    assert _no_worker_left()
+
+
+# -- parameters: ranges, types, read-only, checks that span parameters ----------------------
+
+def _values(node, *names):
+    return [node.get_parameter(n).value for n in names]
+
+
+@pytest.mark.parametrize('name, value, words', [
+    ('omega', 9.0, 'out of range'),
+    ('omega', math.nan, 'out of range'),
+    ('omega', 'fast', 'type'),
+    ('sigma', 0.5, 'out of range'),
+    ('d11', True, 'type'),
+    ('rate_hz', 500, 'read-only'),
+    ('realtime_priority', 10, 'read-only'),
+    ('start_pose', 'measured', 'read-only'),
+    ('allow_widening_limits', True, 'read-only'),
+    ('max_velocity', [1.0, 2.0], 'max_velocity needs 4'),
+    ('max_velocity', [1.0, 1.0, 1.0, math.inf], 'max_velocity'),
+    ('position_limits', [0.0] * 8, 'lower'),
+    ('perturbation', [60.0, 0.0, 0.0, 0.0], 'perturbation'),
+    ('perturbation', [1.0, 0.0, 0.0], 'perturbation'),
+    ('standing_pose', [0.0, 0.0, 2.0, 170.0], 'standing_pose of left_knee'),
+    ('transition_time', 0.0, 'out of range'),
+    ('sync.joint', 'right_knee', 'sync.joint must be a hip'),
+    ('sync.hysteresis', 100.0, 'out of range'),
+    ('output_map', 'spline', 'output_map'),
+    ('harmonic.left_knee', [1.0, 2.0, 3.0, 4.0], 'harmonic.left_knee has 4 values'),
+    ('harmonic.right_knee', [-40.0, 0.0, 0.0], 'below the lower position limit'),
+    ('max_velocity', [20.0, 14.0, 14.0, 14.0], 'may only narrow'),
+])
+def test_a_bad_value_is_refused_with_the_reason_and_changes_nothing(running, name, value,
+                                                                    words):
+    node, _, _ = running
+    watched = ('omega', 'd11', 'sigma', 'max_velocity', 'position_limits', 'output_map')
+    before = _values(node, name, *watched)
+    limits_before = node._ref.limits
+    t0 = time.monotonic()
+    res = node.set_parameters([Parameter(name, value=value)])[0]
+    assert time.monotonic() - t0 < 1.0
+    assert not res.successful
+    assert words.lower() in res.reason.lower(), res.reason
+    assert _values(node, name, *watched) == before
+    assert node._ref.limits == limits_before
+
+
+def test_several_parameters_apply_together_or_not_at_all(running):
+    node, _, _ = running
+    before = _values(node, 'omega', 'p1')
+    res = node.set_parameters_atomically([Parameter('omega', value=1.1),
+                                          Parameter('p1', value=99.0)])
+    assert not res.successful and 'p1' in res.reason
+    assert _values(node, 'omega', 'p1') == before
+    # A cross-parameter refusal (the second value) leaves the first one out too.
+    res = node.set_parameters_atomically([Parameter('omega', value=1.1),
+                                          Parameter('standing_pose',
+                                                    value=[0.0, 0.0, 2.0, 170.0])])
+    assert not res.successful and 'standing_pose' in res.reason
+    assert _values(node, 'omega', 'p1') == before
+    res = node.set_parameters_atomically([Parameter('omega', value=1.1),
+                                          Parameter('p1', value=7.0)])
+    assert res.successful, res.reason
+    assert _values(node, 'omega', 'p1') == [1.1, 7.0]
+    assert node._ref.params.omega == 1.1  # applied by the sample thread on return
+    assert node.set_parameters_atomically([Parameter('omega', value=before[0]),
+                                           Parameter('p1', value=before[1])]).successful
+
+
+def test_whole_numbers_are_accepted_for_double_parameters(running):
+    node, _, _ = running
+    res = node.set_parameters([Parameter('p1', Parameter.Type.INTEGER, 8)])[0]
+    assert res.successful, res.reason
+    assert node.get_parameter('p1').value == 8.0
+    assert node.set_parameters([Parameter('p1', value=PARAMS['p1'].default)])[0].successful
+
+
+def test_the_envelope_narrows_live_and_a_widening_is_checked_against_what_was_accepted(running):
+    node, _, _ = running
+    default = list(PARAMS['max_velocity'].default)
+    narrower = [v - 1.0 for v in default]
+    res = node.set_parameters([Parameter('max_velocity', value=narrower)])[0]
+    assert res.successful, res.reason
+    assert list(node._ref.limits.max_velocity) == narrower  # applied when the call returns
+    # Back to the default: a widening against the accepted value, refused naming the bound.
+    res = node.set_parameters([Parameter('max_velocity', value=default)])[0]
+    assert not res.successful and 'may only narrow' in res.reason
+    assert 'max_velocity of right_hip' in res.reason
+    assert list(node.get_parameter('max_velocity').value) == narrower
+
+
+def test_services_answer_after_their_command_was_taken_and_say_why_they_refuse(running):
+    node, listener, executor = running
+    res = listener.call(executor, SetBool, '/cocpg/enable', SetBool.Request(data=False))
+    assert res.success and res.message.startswith('blending to standing over')
+    assert not node._ref.enabled  # the sample thread applied it before the answer
+    res = listener.call(executor, SetBool, '/cocpg/enable', SetBool.Request(data=False))
+    assert res.success and res.message == 'already standing'
+    res = listener.call(executor, Trigger, '/cocpg/perturb', Trigger.Request())
+    assert not res.success and res.message == 'not applied: the gait is disabled'
+    res = listener.call(executor, Trigger, '/cocpg/reset_phase', Trigger.Request())
+    assert res.success and res.message == 'phase set to 0; the gait starts there when enabled'
+    res = listener.call(executor, SetBool, '/cocpg/enable', SetBool.Request(data=True))
+    assert res.success and res.message.startswith('blending to walking over')
+    res = listener.call(executor, Trigger, '/cocpg/perturb', Trigger.Request())
+    assert res.success and res.message.startswith('pulse [1.0, 0.0, 0.0, 0.0]')
+    taken = node._commands.applied
+    assert taken >= 6 and node._commands.failed == 0
+
+
+def test_the_stream_stayed_on_its_grid_through_the_commands(running):
+    node, listener, _ = running
+    time.sleep(1.0)
+    _assert_on_the_grid(list(listener.stamps), 1.0)
+    assert node._sampler.errors == 0
