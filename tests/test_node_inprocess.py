@@ -64,6 +64,25 @@ def _assert_on_the_grid(stamps, seconds):
     assert len(s) >= 0.5 * seconds * 1e9 / PERIOD_NS, len(s)
 
 
+class Spinning:
+    """``executor`` spun in a thread until :meth:`stop` (which waits for it)."""
+
+    def __init__(self, executor):
+        self.executor = executor
+        self.running = True
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while self.running and self.executor.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def stop(self):
+        self.running = False
+        self.thread.join(timeout=2.0)
+        self.executor.shutdown(timeout_sec=2.0)
+
+
 def _no_worker_left(timeout=5.0):
     t_end = time.monotonic() + timeout
     while multiprocessing.active_children() and time.monotonic() < t_end:
@@ -83,43 +102,32 @@ def test_a_node_built_but_not_spun_runs_no_loop():
         rclpy.shutdown(context=ctx)
 
 
-def test_rclpy_spin_of_the_node_publishes_on_its_grid_and_stops_with_the_context():
-    # What a user writes: rclpy.init(); rclpy.spin(CocpgNode()) (here stopped from a thread
-    # by rclpy.shutdown(), as Ctrl-C under rclpy's own signal handler does).
+def test_rclpy_spin_of_the_node_publishes_on_its_grid_and_destroy_node_stops_it():
+    # What a user writes (STYLE.md's main): rclpy.init(); node = CocpgNode(); try:
+    # rclpy.spin(node) except KeyboardInterrupt; finally destroy_node(), try_shutdown().
+    # Ctrl-C is a KeyboardInterrupt raised in the spinning thread: here from a callback.
     rclpy.init()
     node = CocpgNode()
     listener = Listener(node.context)
-    stopper = threading.Timer(2.5, rclpy.shutdown)
-    stopper.start()
-    spinner = threading.Thread(target=_spin_listener, args=(listener,), daemon=True)
-    spinner.start()
+    rclpy.get_global_executor().add_node(listener.node)  # spun by rclpy.spin with the node
+
+    def ctrl_c():
+        raise KeyboardInterrupt
+
+    listener.node.create_timer(2.5, ctrl_c)
     try:
         rclpy.spin(node)
-    except ExternalShutdownException:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        stopper.cancel()
-        node._sampler._thread.join(timeout=2.0)
-        alive_after_shutdown = node._sampler.alive
+        started = node._sampler.samples > 0
         node.destroy_node()
+        stopped = not node._sampler.alive
         listener.node.destroy_node()
         rclpy.try_shutdown()
-    spinner.join(timeout=2.0)
-    assert not alive_after_shutdown  # the loop ended with the context
-    assert node._sampler.samples > 0 and node._sampler.errors == 0
+    assert started and stopped and node._sampler.errors == 0
     _assert_on_the_grid(listener.stamps, 1.5)
     assert _no_worker_left()  # the calibration worker was ended
-
-
-def _spin_listener(listener):
-    from rclpy.executors import SingleThreadedExecutor
-    executor = SingleThreadedExecutor(context=listener.node.context)
-    executor.add_node(listener.node)
-    try:
-        while listener.node.context.ok():
-            executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
 
 
 @pytest.fixture(scope='module')
@@ -132,17 +140,15 @@ def running():
     executor = MultiThreadedExecutor(context=ctx)
     executor.add_node(node)
     executor.add_node(listener.node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    spinning = Spinning(executor)
     t_end = time.monotonic() + 20.0
     while len(listener.stamps) < 200 and time.monotonic() < t_end:
         time.sleep(0.01)
     yield node, listener, executor
-    executor.shutdown(timeout_sec=2.0)
+    spinning.stop()
     node.destroy_node()
     listener.node.destroy_node()
     rclpy.shutdown(context=ctx)
-    thread.join(timeout=2.0)
 
 
 def test_an_executor_of_several_nodes_spins_it_and_destroying_it_stops_its_loop():
@@ -153,12 +159,12 @@ def test_an_executor_of_several_nodes_spins_it_and_destroying_it_stops_its_loop(
     executor = MultiThreadedExecutor(context=ctx)
     executor.add_node(node)
     executor.add_node(listener.node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
+    spinning = Spinning(executor)
     try:
         time.sleep(2.0)
         assert node._sampler.alive
         executor.remove_node(node)
+        time.sleep(0.2)  # the executor's wait no longer holds the node's entities
         node.destroy_node()  # a component unloaded while the executor runs on
         destroyed_ns = time.time_ns()
         assert not node._sampler.alive and node._pool is None
@@ -166,10 +172,9 @@ def test_an_executor_of_several_nodes_spins_it_and_destroying_it_stops_its_loop(
         # A sample is stamped with its time, before it is published (system clock).
         assert max(listener.stamps) <= destroyed_ns
     finally:
-        executor.shutdown(timeout_sec=2.0)
+        spinning.stop()
         listener.node.destroy_node()
         rclpy.shutdown(context=ctx)
-        thread.join(timeout=2.0)
     _assert_on_the_grid(listener.stamps, 1.0)
     assert _no_worker_left()
 
