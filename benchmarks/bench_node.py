@@ -259,7 +259,7 @@ def run_commander(rate_hz, out_dir):
         period = 1.0 / rate_hz
         t_next = time.monotonic()
         k = 0
-        while True:
+        while rclpy.ok():  # SIGINT: rclpy's handler shuts the context down
             if k % 2 == 0:
                 omega = 0.90 if k % 4 == 0 else 0.91
                 req = SetParameters.Request(parameters=[
@@ -271,6 +271,8 @@ def run_commander(rate_hz, out_dir):
             fut = client.call_async(req)
             executor.spin_until_future_complete(fut, timeout_sec=5.0)
             dt = time.perf_counter() - t0
+            if not rclpy.ok():
+                break
             res = fut.result()
             ok = res is not None and (res.results[0].successful if k % 2 == 0 else res.success)
             rows.append((k % 2, dt, float(ok)))

@@ -15,7 +15,7 @@ wrapping, in this process only:
 - **limits**: ``Reference._limit``;
 - **tick, rest**: the rest of ``Reference.tick`` (ramps, blend);
 - **publish**: the ``publish`` of ``~/reference`` and of ``~/phase``;
-- **sample, rest**: the rest of ``_publish_sample`` (lock, sync history, message fill).
+- **sample, rest**: the rest of ``_publish_sample`` (sync history, message fill).
 
 Each as wall time (median and mean us per sample) and CPU time of the thread
 (``time.thread_time_ns``; mean us per sample, and times the rate as % of one core): under load
@@ -194,7 +194,7 @@ def main(argv=None):
     for label, k in (('publish ~/reference (JointState)', 'publish_ref'),
                      ('publish ~/phase (Float64)', 'publish_phase')):
         row(label, f'{per[k][0]:.1f}', per[k][1], per[k][2])
-    row('sample, rest (lock, sync history, message fill)', '-', *rest_sample)
+    row('sample, rest (sync history, message fill)', '-', *rest_sample)
     row('**whole sample** (_publish_sample)', f'{per["sample"][0]:.1f}', per['sample'][1],
         per['sample'][2])
     print()

@@ -55,8 +55,8 @@ from std_srvs.srv import SetBool, Trigger
 
 WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thread
 # Kept for code that imported them from here (the table is cocpg_ros/node_params.py).
-DOUBLE_ARRAYS = {n: (PARAMS[n].text, PARAMS[n].default) for n in ordered('double_array')
-                 if PARAMS[n].group == 'node'}
+DOUBLE_ARRAYS = {n: (PARAMS[n].text, PARAMS[n].declared_default)
+                 for n in ordered('double_array') if PARAMS[n].group == 'node'}
 DEG = math.pi / 180.0
 # The blend to standing on SIGINT/SIGTERM (begin_shutdown): at most this long (s), well
 # inside the 5 s after which ros2 launch escalates to SIGTERM; over once the output is

@@ -46,7 +46,9 @@ class NodeParam:
     ``length`` is fixed, or None with ``check`` (a function that returns the checked values
     or raises ValueError saying what is allowed) for arrays whose length varies.  ``group``
     is ``model`` (the COCPG's, cocpg_core.params), ``sync`` (the sync with the wearer),
-    ``map`` (the output map) or ``node``.
+    ``map`` (the output map) or ``node``.  An array's ``default`` is kept as a tuple, so
+    that no user of the table can change it; :attr:`declared_default` is the list ROS
+    declares.
     """
 
     name: str
@@ -65,6 +67,8 @@ class NodeParam:
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f'{self.name}: kind {self.kind!r} is not one of {KINDS}')
+        if self.kind.endswith('_array'):
+            object.__setattr__(self, 'default', tuple(self.default))
         if self.kind.endswith('_array') and self.length is not None and \
                 len(self.default) != self.length:
             raise ValueError(f'{self.name}: default has {len(self.default)} values, '
@@ -82,6 +86,11 @@ class NodeParam:
         if self.read_only:
             out += '; read-only'
         return out
+
+    @property
+    def declared_default(self):
+        """Return the default as ROS declares it (a new list for an array)."""
+        return list(self.default) if self.kind.endswith('_array') else self.default
 
     @property
     def live(self) -> bool:

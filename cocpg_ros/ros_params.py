@@ -6,7 +6,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 def declare_table(node, rows) -> None:
     """Declare every parameter of ``rows`` (cocpg_ros/node_params.py) on ``node``."""
     for p in rows:
-        node.declare_parameter(p.name, p.default, descriptor_of(p))
+        node.declare_parameter(p.name, p.declared_default, descriptor_of(p))
 
 
 def descriptor_of(p) -> ParameterDescriptor:

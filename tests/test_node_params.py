@@ -16,6 +16,7 @@ from cocpg_ros.params_file import (load_model_parameters, NODE_ONLY_PARAMETERS,
                                    ParamsFileError)
 from conftest import ROOT
 import pytest
+from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.context import Context
 import yaml
@@ -50,7 +51,13 @@ def test_each_descriptor_and_default_come_from_the_table(node, p):
     d = node.describe_parameter(p.name)
     assert d.description.startswith(p.text) and d.read_only == p.read_only
     value = node.get_parameter(p.name).value
-    assert (list(value) if p.kind.endswith('_array') else value) == p.default
+    assert (list(value) if p.kind.endswith('_array') else value) == p.declared_default
+    # What ROS declares is the table's default, as a list; the table's own stays a tuple.
+    assert isinstance(p.default, tuple) == p.kind.endswith('_array')
+    if p.kind.endswith('_array'):
+        assert node.describe_parameter(p.name).type == {
+            'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY,
+            'string_array': ParameterType.PARAMETER_STRING_ARRAY}[p.kind]
     if p.kind == 'double':
         r = d.floating_point_range[0]
         assert (r.from_value, r.to_value) == (p.low, p.high)
@@ -59,12 +66,23 @@ def test_each_descriptor_and_default_come_from_the_table(node, p):
         assert (r.from_value, r.to_value) == (p.low, p.high)
 
 
+def test_no_user_of_the_table_can_change_a_default():
+    arrays = [p for p in NODE_PARAMS if p.kind.endswith('_array')]
+    assert arrays
+    for p in arrays:
+        with pytest.raises(AttributeError):
+            p.default.append(0.0)
+        declared = p.declared_default
+        declared.append(0.0)  # a list of its own each time
+        assert len(p.declared_default) == len(p.default)
+
+
 def test_the_shipped_params_file_holds_exactly_the_table_at_its_defaults():
     with open(os.path.join(ROOT, 'config', 'cocpg.yaml')) as f:
         values = yaml.safe_load(f)['cocpg']['ros__parameters']
     assert set(values) == set(PARAMS), set(values) ^ set(PARAMS)
     for name, v in values.items():
-        default = PARAMS[name].default
+        default = PARAMS[name].declared_default
         if isinstance(default, list) and all(isinstance(x, float) for x in default):
             # the file rounds radians to 4 decimals
             assert v == pytest.approx(default, abs=1e-4), name
@@ -103,7 +121,7 @@ def test_docs_node_md_lists_exactly_the_node_parameters_with_their_defaults():
 
 
 def test_the_tools_accept_every_node_parameter_at_its_default_and_nothing_else(tmp_path):
-    rows = {p.name: p.default for p in NODE_ROWS}
+    rows = {p.name: p.declared_default for p in NODE_ROWS}
     rows.update(dict.fromkeys(node_params.ROS_PARAMETERS, False))
     path = tmp_path / 'all.yaml'
     path.write_text(yaml.safe_dump({'cocpg': {'ros__parameters': rows}}))
