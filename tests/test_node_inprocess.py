@@ -130,9 +130,8 @@ def test_rclpy_spin_of_the_node_publishes_on_its_grid_and_destroy_node_stops_it(
     assert _no_worker_left()  # the calibration worker was ended
 
 
-@pytest.fixture(scope='module')
-def running():
-    """Yield the node and a listener in one MultiThreadedExecutor (composition), spinning."""
+def _composed():
+    """Start the node and a listener in one MultiThreadedExecutor of a context of their own."""
     ctx = Context()
     rclpy.init(context=ctx)
     node = CocpgNode(context=ctx)
@@ -140,7 +139,13 @@ def running():
     executor = MultiThreadedExecutor(context=ctx)
     executor.add_node(node)
     executor.add_node(listener.node)
-    spinning = Spinning(executor)
+    return ctx, node, listener, executor, Spinning(executor)
+
+
+@pytest.fixture(scope='module')
+def running():
+    """Yield the node and a listener in one MultiThreadedExecutor (composition), spinning."""
+    ctx, node, listener, executor, spinning = _composed()
     t_end = time.monotonic() + 20.0
     while len(listener.stamps) < 200 and time.monotonic() < t_end:
         time.sleep(0.01)
@@ -152,14 +157,7 @@ def running():
 
 
 def test_an_executor_of_several_nodes_spins_it_and_destroying_it_stops_its_loop():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = CocpgNode(context=ctx)
-    listener = Listener(ctx)
-    executor = MultiThreadedExecutor(context=ctx)
-    executor.add_node(node)
-    executor.add_node(listener.node)
-    spinning = Spinning(executor)
+    ctx, node, listener, executor, spinning = _composed()
     try:
         time.sleep(2.0)
         assert node._sampler.alive
