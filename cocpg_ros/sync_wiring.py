@@ -4,14 +4,16 @@ The node side of the sync with the wearer (cocpg_core/sync.py): parameters, topi
 With ``sync.enabled`` the node subscribes to the measured joint states (``/daq/joint_states``,
 remappable) and feeds the driving hip (``sync.joint``) and, with ``sync.both_hips``, the other
 hip to a :class:`~cocpg_core.sync.PhaseSync` in the subscription callback (the executor
-thread); a gait event's steering goes to the reference under the node's lock, which the
-sample thread also takes, so the sample thread only records its phase (a few list stores per
-sample).
+thread); a gait event's steering goes to the reference as a command the sample thread
+takes between two samples (cocpg_ros/handoff.py), and the sample thread hands its phase per
+sample back through a bounded queue that the executor moves into the
+:class:`~cocpg_core.sync.PhaseHistory` before it reads it: no lock between the two threads.
 A 10 Hz timer detects dropouts and publishes ``~/sync`` (std_msgs/Float64MultiArray, laid
 out as ``SYNC_FIELDS``); the diagnostics carry the same figures.  Disabling hands omega back
 to the ``omega`` parameter through the reference's ramp.
 """
 
+from collections import deque
 import math
 from typing import Callable, Dict, List
 
@@ -53,11 +55,14 @@ class SyncWiring:
                              f'{joint_names[1]!r}, got {joint!r}')
         return {'config': cfg, 'enabled': bool(value(PREFIX + 'enabled')), 'joint': joint}
 
-    def __init__(self, node, lock, ref, cfg: dict):
+    def __init__(self, node, commands, ref, cfg: dict):
         self.node = node
-        self._lock = lock
+        self._commands = commands  # to the sample thread (a cocpg_ros.handoff.Handoff)
         self._ref = ref
+        # The executor's own; fed from what the sample thread recorded (record()).
         self.history = PhaseHistory(ref.rate_hz)
+        self._recorded = deque(maxlen=self.history.n)
+        self._unapplied = 0.0  # re-phase posted to the sample thread, not yet applied there
         self.ps = PhaseSync(cfg['config'])
         self.enabled = False
         self.joint = cfg['joint']
@@ -96,13 +101,30 @@ class SyncWiring:
             self.node.destroy_subscription(self._sub)
             self._sub = None
             self.ps.stop()
-            with self._lock:
-                self._ref.release_omega()
+            self._commands.post(self._ref.release_omega)
             self.node.get_logger().info('sync off: omega returns to its parameter')
 
     def _event_phase(self) -> float:
         # The right hip's maximum is the generator's phase 0, the left one's phase 0.5.
         return 0.0 if self.joint == self.node.joint_names_param()[0] else 0.5
+
+    # -- the generator's phase, from the sample thread ------------------------------------
+
+    def record(self, stamp: float, phase: float, omega: float) -> None:
+        """Keep a published sample's stamp (s), phase and omega (Hz) (the sample thread)."""
+        self._recorded.append((stamp, phase, omega))
+
+    def _take_history(self) -> None:
+        """Move what the sample thread recorded into the history (the executor thread)."""
+        recorded, history = self._recorded, self.history
+        while recorded:
+            item = recorded.popleft()
+            if len(item) == 2:  # a re-phase was applied here (_rephase)
+                self._unapplied -= item[1]
+            elif self._unapplied:
+                history.record(item[0], (item[1] + self._unapplied) % 1.0, item[2])
+            else:
+                history.record(*item)
 
     # -- measurements --------------------------------------------------------------------
 
@@ -139,30 +161,40 @@ class SyncWiring:
         steer, events = ps.measure(stamp, value, self._now(), self._ref.omega, other)
         if steer is None and not events:
             return
-        with self._lock:
-            if events:
-                self.ps.map_offset = map_offset(self._ref, self.ps.event_phase)
-            for ev in events:
-                steer = merge(steer, self.ps.event(ev, self.history))
-            if steer is not None:
-                self._steer(steer)
+        self._take_history()
+        if events:
+            # (Reference.hip_event_phase reads the map's coefficients, which the sample
+            # thread replaces whole, never mutates, and writes only its own cache.)
+            ps.map_offset = map_offset(self._ref, ps.event_phase)
+        for ev in events:
+            steer = merge(steer, ps.event(ev, self.history))
+        if steer is not None:
+            self._steer(steer)
         if events:
             self._publish()
 
     def _steer(self, steer) -> None:
         c = self.ps.config
         if steer.shift:
-            self._ref.rephase(steer.shift)  # (the sync has shifted the history already)
-        self._ref.steer_omega(steer.base, steer.debt, c.omega_min, c.omega_max,
-                              c.max_omega_rate, steer.max_offset)
+            # The sync has shifted its history already; what the sample thread records
+            # until it has re-phased runs on the old phase: shifted as it is taken.
+            self._unapplied += steer.shift
+            self._commands.post(self._rephase, steer.shift)
+        self._commands.post(self._ref.steer_omega, steer.base, steer.debt, c.omega_min,
+                            c.omega_max, c.max_omega_rate, steer.max_offset)
+
+    def _rephase(self, shift: float) -> None:
+        """Cross-fade the gait by ``shift`` strides (the sample thread, between samples)."""
+        self._ref.rephase(shift)  # (refused while a fault holds the output: then no shift)
+        self._recorded.append(('shifted', shift))  # records after this: the new phase
 
     def _check(self) -> None:
+        self._take_history()  # (at 10 Hz at least: the ring never overflows)
         if not self.enabled:
             return
         steer = self.ps.check(self._now(), self._ref.omega)
         if steer is not None:
-            with self._lock:
-                self._steer(steer)
+            self._steer(steer)
         warning = self.warning()
         if warning and warning != self._warned:
             self.node.get_logger().warning(warning)
