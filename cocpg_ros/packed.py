@@ -9,8 +9,9 @@ stream changes only its stamp and its numbers, so :class:`Packed` serializes a t
 (``rclpy.serialization.serialize_message``, the middleware's own CDR), finds where each
 number lies in it and, per sample, writes the new values there with ``struct.pack_into``;
 ``Publisher.publish(bytes)`` hands the bytes to the middleware as they are
-(``publish_raw``).  What goes on the wire is byte for byte what the message path would send
-(tests/test_packed.py deserializes it back).
+(``publish_raw``).  The template is exact CDR (:func:`canonical`: rclpy's own serialization
+can end in stray bytes that rosbags refuses); tests/test_packed.py reads every packed message
+back with both rclpy and rosbags.
 
 The places are found by serializing sentinel values and looking for each one's bytes, which
 must occur exactly once; anything else raises ``ValueError`` (then the caller keeps the
@@ -24,6 +25,31 @@ from typing import Dict, Sequence, Tuple
 from rclpy.serialization import serialize_message
 
 _SEC, _NSEC = 0x1B2C3D4E, 0x2A3B4C5D  # sentinel stamp
+
+
+def canonical(msg) -> bytes:
+    """
+    Return ``msg`` serialized as exact CDR: its own length, zero padding.
+
+    ``rclpy.serialization.serialize_message`` returns the middleware's buffer, which can end
+    in a few bytes beyond the message and have uninitialised padding (seen here: 140 bytes
+    for a 132-byte JointState, ``7f`` in a string's padding).  DDS readers ignore both, but
+    rosbags (the recorder's bags, ``cocpg evaluate``) refuses a message whose size does not
+    match ("CDR message size mismatch").  So the template is read back with rosbags at the
+    length it accepts and serialized again by it.
+    """
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    module = type(msg).__module__.split('.')
+    typename = f'{module[0]}/{module[1]}/{type(msg).__name__}'
+    raw = serialize_message(msg)
+    for n in range(len(raw), max(len(raw) - 64, 4), -1):
+        try:
+            back = store.deserialize_cdr(raw[:n], typename)
+        except Exception:  # noqa: B902 - a wrong length, of whatever kind rosbags says
+            continue
+        return bytes(store.serialize_cdr(back, typename))
+    raise ValueError(f'cannot read {typename} back from its serialization')
 
 
 def _sentinels(n: int, k: int) -> Tuple[float, ...]:
@@ -51,7 +77,7 @@ class Packed:
         if stamp is not None:
             st = stamp(msg)
             st.sec, st.nanosec = _SEC, _NSEC
-        raw = serialize_message(msg)
+        raw = canonical(msg)
         if raw[:2] not in (b'\x00\x01', b'\x00\x00'):
             raise ValueError(f'unknown CDR encapsulation {raw[:4].hex()}')
         self._order = '<' if raw[1] == 1 else '>'

@@ -1,30 +1,42 @@
-"""Pre-serialized messages (cocpg_ros/packed.py): byte for byte what the message path sends."""
+"""Pre-serialized messages (cocpg_ros/packed.py): exact CDR that rclpy and rosbags read back."""
 
 import math
 
 from cocpg_ros import packed
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
+from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 NAMES = ['right_hip', 'left_hip', 'right_knee', 'left_knee']
+STORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def _rosbags(raw, typename):
+    """Read ``raw`` with rosbags (strict about the size) and serialize it again."""
+    msg = STORE.deserialize_cdr(raw, typename)
+    assert bytes(STORE.serialize_cdr(msg, typename)) == raw  # exact: length and padding
+    return msg
 
 
 @pytest.mark.parametrize('stamp_ns', [0, 1, 999_999_999, 1_797_411_025_442_182_648])
-def test_joint_state_bytes_equal_the_serialized_message(stamp_ns):
+def test_joint_state_bytes_read_back_the_same_with_rclpy_and_rosbags(stamp_ns):
     p = packed.joint_state(NAMES)
     pos, vel = (0.1, -0.2, 0.3, 1e-300), (1.0, -2.5, math.pi, -4.0)
-    msg = JointState(name=NAMES, position=list(pos), velocity=list(vel))
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-    assert p.pack(stamp_ns, position=pos, velocity=vel) == serialize_message(msg)
-    back = deserialize_message(p.pack(stamp_ns, position=pos, velocity=vel), JointState)
-    assert list(back.position) == list(pos) and list(back.name) == NAMES
+    raw = p.pack(stamp_ns, position=pos, velocity=vel)
+    for back in (deserialize_message(raw, JointState),
+                 _rosbags(raw, 'sensor_msgs/msg/JointState')):
+        assert list(back.name) == NAMES and list(back.position) == list(pos)
+        assert list(back.velocity) == list(vel) and len(back.effort) == 0
+        assert (back.header.stamp.sec, back.header.stamp.nanosec) == divmod(
+            stamp_ns, 1_000_000_000)
+        assert back.header.frame_id == ''
 
 
 def test_each_pack_rewrites_only_its_own_numbers():
     p = packed.joint_state(NAMES, velocity=False)
-    first = deserialize_message(p.pack(5, position=(1.0, 2.0, 3.0, 4.0)), JointState)
+    first = _rosbags(p.pack(5, position=(1.0, 2.0, 3.0, 4.0)), 'sensor_msgs/msg/JointState')
     second = deserialize_message(p.pack(7, position=(5.0, 6.0, 7.0, 8.0)), JointState)
     assert list(first.position) == [1.0, 2.0, 3.0, 4.0] and first.header.stamp.nanosec == 5
     assert list(second.position) == [5.0, 6.0, 7.0, 8.0] and second.header.stamp.nanosec == 7
@@ -32,9 +44,12 @@ def test_each_pack_rewrites_only_its_own_numbers():
 
 
 def test_float64_and_float64_array():
-    assert packed.float64().pack(data=(0.37,)) == serialize_message(Float64(data=0.37))
-    arr = packed.float64_array(4).pack(data=(1.0, 2.0, 3.0, 4.0))
-    assert arr == serialize_message(Float64MultiArray(data=[1.0, 2.0, 3.0, 4.0]))
+    raw = packed.float64().pack(data=(0.37,))
+    assert deserialize_message(raw, Float64).data == 0.37
+    assert _rosbags(raw, 'std_msgs/msg/Float64').data == 0.37
+    raw = packed.float64_array(4).pack(data=(1.0, 2.0, 3.0, 4.0))
+    assert list(deserialize_message(raw, Float64MultiArray).data) == [1.0, 2.0, 3.0, 4.0]
+    assert list(_rosbags(raw, 'std_msgs/msg/Float64MultiArray').data) == [1.0, 2.0, 3.0, 4.0]
 
 
 def test_names_of_any_length_and_count():
