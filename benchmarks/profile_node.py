@@ -12,10 +12,13 @@ wrapping, in this process only:
   loop's measured wake-up error and spin in use;
 - **model**: ``Generator.step`` (the guarded RK4 step);
 - **map**: ``Reference._angles_deg`` (model state to joint angles, today's default map);
-- **limits**: ``Reference._limit``;
+- **limits**: ``Limiter.__call__`` (cocpg_core/limits.py);
 - **tick, rest**: the rest of ``Reference.tick`` (ramps, blend);
 - **publish**: the ``publish`` of ``~/reference`` and of ``~/phase``;
-- **sample, rest**: the rest of ``_publish_sample`` (sync history, message fill).
+- **sample, rest**: the rest of ``_publish_sample`` (sync history, message fill);
+- **commands**: the loop's ``between`` hook, where the sample thread runs the executor's
+  commands (cocpg_ros/handoff.py; mostly an empty queue: the diagnostics' snapshot once a
+  second).
 
 Each as wall time (median and mean us per sample) and CPU time of the thread
 (``time.thread_time_ns``; mean us per sample, and times the rate as % of one core): under load
@@ -80,13 +83,14 @@ def main(argv=None):
 
     import rclpy
     from cocpg_core import generator as gen_mod
+    from cocpg_core import limits as limits_mod
     from cocpg_core import reference as ref_mod
     from cocpg_ros import fixed_rate
     from cocpg_ros.cocpg_node import CocpgNode
     from cocpg_ros.ros_params import guard_parameter_services
 
     stages = {k: [] for k in ('wait', 'model', 'map', 'limits', 'tick', 'publish_ref',
-                              'publish_phase', 'sample')}
+                              'publish_phase', 'sample', 'commands')}
     recording = threading.Event()
 
     def gated(name, fn):
@@ -106,7 +110,7 @@ def main(argv=None):
 
     gen_mod.Generator.step = gated('model', gen_mod.Generator.step)
     ref_mod.Reference._angles_deg = gated('map', ref_mod.Reference._angles_deg)
-    ref_mod.Reference._limit = gated('limits', ref_mod.Reference._limit)
+    limits_mod.Limiter.__call__ = gated('limits', limits_mod.Limiter.__call__)
     ref_mod.Reference.tick = gated('tick', ref_mod.Reference.tick)
     fixed_rate.FixedRateLoop._wait_wall = gated('wait', fixed_rate.FixedRateLoop._wait_wall)
 
@@ -127,6 +131,7 @@ def main(argv=None):
         tids.setdefault('sample', threading.get_native_id())
         return inner(stamp_ns)
     node._sampler.emit = gated('sample', sample)
+    node._sampler.between = gated('commands', node._sampler.between)
     guard_parameter_services(node)
     tids['main'] = threading.get_native_id()
     node.start()
@@ -188,7 +193,7 @@ def main(argv=None):
             ('wait (sleep to the deadline, spin if any; mostly asleep)', 'wait'),
             ('model: Generator.step (guarded RK4)', 'model'),
             ('map: Reference._angles_deg', 'map'),
-            ('limits: Reference._limit', 'limits')):
+            ('limits: Limiter.__call__', 'limits')):
         row(label, f'{per[k][0]:.1f}', per[k][1], per[k][2])
     row('tick, rest (ramps, blend)', '-', *rest_tick)
     for label, k in (('publish ~/reference (JointState)', 'publish_ref'),
@@ -197,6 +202,8 @@ def main(argv=None):
     row('sample, rest (sync history, message fill)', '-', *rest_sample)
     row('**whole sample** (_publish_sample)', f'{per["sample"][0]:.1f}', per['sample'][1],
         per['sample'][2])
+    row('commands between samples (Handoff.drain)', f'{per["commands"][0]:.1f}',
+        per['commands'][1], per['commands'][2])
     print()
     cpu = {t: 100.0 * (c1[t] - c0[t]) / wall for t in c0 if c1[t] == c1[t]}
     sample_cpu = cpu.get(tids.get('sample'), float('nan'))
