@@ -266,6 +266,30 @@ def test_the_envelope_narrows_live_and_a_widening_is_checked_against_what_was_ac
     assert list(node.get_parameter('max_velocity').value) == narrower
 
 
+def test_checks_that_span_parameters_use_the_accepted_values_not_the_applied_ones(running):
+    node, _, _ = running
+    current = list(node.get_parameter('max_velocity').value)
+    narrower = [v - 0.5 for v in current]
+    timeout = node._commands.timeout_s
+    node._commands.timeout_s = 0.1  # the set call waits this long for the sample thread
+    try:
+        node._commands.call(lambda: None)  # the sample thread is draining: now hold it up
+        node._commands.post(time.sleep, 0.6)
+        time.sleep(0.05)
+        res = node.set_parameters([Parameter('max_velocity', value=narrower)])[0]
+        assert res.successful, res.reason
+        assert list(node._ref.limits.max_velocity) == current  # accepted, not applied yet
+        # Back to the value still applied: a widening of what was accepted, refused.
+        res = node.set_parameters([Parameter('max_velocity', value=current)])[0]
+        assert not res.successful and 'may only narrow' in res.reason, res.reason
+    finally:
+        node._commands.timeout_s = timeout
+    t_end = time.monotonic() + 5.0
+    while list(node._ref.limits.max_velocity) != narrower and time.monotonic() < t_end:
+        time.sleep(0.01)
+    assert list(node._ref.limits.max_velocity) == narrower  # applied once the thread ran
+
+
 def test_services_answer_after_their_command_was_taken_and_say_why_they_refuse(running):
     node, listener, executor = running
     res = listener.call(executor, SetBool, '/cocpg/enable', SetBool.Request(data=False))
