@@ -46,6 +46,9 @@ PROCESS_MODULES = frozenset({
     'test_node', 'test_node_simtime', 'test_node_startup', 'test_node_sync',
     'test_process_faults', 'test_recorder',
 })
+# Modules that run a real-time loop or a node in the test's own process: timed like the
+# process tests, so they run with them (``ros``), never beside them at low priority.
+REALTIME_MODULES = frozenset({'test_fixed_rate', 'test_handoff', 'test_node_inprocess'})
 # Core tests that take seconds each.
 SLOW_TESTS = frozenset({
     'test_corners_of_the_shape_ranges_give_a_stable_gait',
@@ -63,7 +66,7 @@ PROCESS_HINTS = ('import subprocess', 'from ros_helpers import', 'import ros_hel
 
 def _starts_processes(path: str) -> bool:
     module = os.path.splitext(os.path.basename(path))[0]
-    if module in PROCESS_MODULES:
+    if module in PROCESS_MODULES or module in REALTIME_MODULES:
         return True
     with open(path, encoding='utf-8') as f:
         text = f.read()
