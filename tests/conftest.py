@@ -57,6 +57,20 @@ SLOW_TESTS = frozenset({
     'test_the_fit_never_leaves_the_parameter_ranges_and_refuses_a_non_walking_rate',
     'test_fit_finds_per_leg_differences_where_the_data_has_them',
     'test_fit_recovers_the_gait_of_known_parameters',
+    'test_rayleigh_baseline_is_fitted_by_the_same_procedure',
+    'test_polar_phase_is_the_cycle_phase_on_the_cycle',
+    # the sync's closed-loop simulations, 1-7 s each (tests/test_sync.py)
+    'test_locks_and_holds_the_phase_at_the_heel_strikes_with_a_bounded_omega',
+    'test_a_measurement_fault_runs_free_at_the_adapted_frequency_and_relocks',
+    'test_after_a_dropout_with_the_wearer_elsewhere_it_rephases_and_relocks',
+    'test_held_out_wearers_fda_children_stay_within_3_percent_at_the_heel_strikes',
+    'test_steady_walking_under_sync_with_the_harmonic_map_makes_no_limit_event',
+    'test_a_cadence_ramp_0_8_to_1_2_is_followed_at_the_heel_strikes',
+    'test_sync_beats_the_fixed_frequency_generator_on_rms',
+    'test_stride_jitter_of_5_percent_stays_within_3_percent_at_the_heel_strikes',
+    'test_omega_stays_within_10_percent_of_the_cadence_estimate_once_locked',
+    'test_without_rephase_the_same_error_is_waited_out_at_half_speed',
+    'test_a_step_of_speed_is_in_the_cadence_estimate_within_3_percent_in_3_strides',
 })
 
 
