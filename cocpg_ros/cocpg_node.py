@@ -177,18 +177,10 @@ class CocpgNode(Node):
         self.create_service(SetBool, '~/enable', self._srv_enable,
                             qos_profile=qos_profile_parameters)
 
-        self._msg = JointState()
-        self._msg.name = self.joint_names
-        self._phase_msg = Float64()
-        self._cmd_msg = Float64MultiArray()
         # Published as pre-serialized bytes (cocpg_ros/packed.py, about half the Python cost
-        # of a publish); the message path stays for a template that cannot be placed.
-        try:
-            self._packed = (packed.joint_state(self.joint_names), packed.float64(),
-                            packed.float64_array(len(self.joint_names)))
-        except ValueError as e:
-            self.get_logger().warning(f'publishing messages, not bytes: {e}')
-            self._packed = None
+        # of a publish): exact CDR templates whose stamp and numbers each sample rewrites.
+        self._packed = (packed.joint_state(self.joint_names), packed.float64(),
+                        packed.float64_array(len(self.joint_names)))
         # The sample loop (its statistics are read by the diagnostics timer); it takes the
         # executor's commands after each wake-up's samples.
         self._sampler = FixedRateLoop(self, self.rate_hz, self._publish_sample, 'cocpg_loop',
@@ -650,8 +642,6 @@ class CocpgNode(Node):
         self.stop()
         return super().destroy_node()
 
-    _fill = None  # the message fields _publish_sample fills in place, set at its first call
-
     def _publish_sample(self, stamp_ns: int):
         if not self._publishing:
             if not self._want_publishing or self._try_start(stamp_ns):
@@ -665,33 +655,11 @@ class CocpgNode(Node):
             self.get_logger().error(f'holding the last safe reference: {fault}')
             self._fault_logged = True
         # tick() returns 4 finite floats (docs/SAFETY.md, guarantee 1).
-        if self._packed is not None:
-            p_ref, p_phase, p_cmd = self._packed
-            self._pub_ref.publish(p_ref.pack(stamp_ns, position=pos, velocity=vel))
-            self._pub_phase.publish(p_phase.pack(data=(phase if math.isfinite(phase) else 0.0,)))
-            if self._pub_cmd is not None:
-                self._pub_cmd.publish(p_cmd.pack(data=pos))
-            return
-        # The message path, filled in place (issue 16): the stamp and the elements of the
-        # message's own float64 arrays are set directly, instead of new lists that the
-        # generated setters would check element by element and copy (0.9 against 2.7 us).
-        fill = self._fill
-        if fill is None:
-            msg = self._msg
-            msg.position, msg.velocity = list(pos), list(vel)
-            self._cmd_msg.data = list(pos)
-            fill = self._fill = (msg.header.stamp, msg.position, msg.velocity,
-                                 self._cmd_msg.data)
-        stamp, position, velocity, command = fill
-        stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        position[0], position[1], position[2], position[3] = pos
-        velocity[0], velocity[1], velocity[2], velocity[3] = vel
-        self._pub_ref.publish(self._msg)
-        self._phase_msg.data = phase if math.isfinite(phase) else 0.0
-        self._pub_phase.publish(self._phase_msg)
+        p_ref, p_phase, p_cmd = self._packed
+        self._pub_ref.publish(p_ref.pack(stamp_ns, position=pos, velocity=vel))
+        self._pub_phase.publish(p_phase.pack(data=(phase if math.isfinite(phase) else 0.0,)))
         if self._pub_cmd is not None:
-            command[0], command[1], command[2], command[3] = pos
-            self._pub_cmd.publish(self._cmd_msg)
+            self._pub_cmd.publish(p_cmd.pack(data=pos))
 
     # -- diagnostics -----------------------------------------------------------------------
 

@@ -185,15 +185,9 @@ class DaqNode(Node):
         self.create_service(Trigger, '~/restart', self._srv_restart)
         self._pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_timer(1.0, self._publish_diagnostics)
-        self._msg = JointState()
-        self._msg.name = self.joint_names
-        # Published as pre-serialized bytes (cocpg_ros/packed.py); the message path stays for
-        # a template that cannot be placed (never seen).
-        try:
-            self._packed = packed.joint_state(self.joint_names, velocity=False)
-        except ValueError as e:
-            self.get_logger().warning(f'publishing messages, not bytes: {e}')
-            self._packed = None
+        # Published as pre-serialized bytes (cocpg_ros/packed.py): an exact CDR template whose
+        # stamp and positions each sample rewrites.
+        self._packed = packed.joint_state(self.joint_names, velocity=False)
         self._cmsg = UInt8MultiArray()
         self._cmsg.layout.dim = [MultiArrayDimension(label='right,left', size=2, stride=2)]
         self._cmsg.data = [0, 0]
@@ -242,8 +236,6 @@ class DaqNode(Node):
         tau = self._tau0 + lv['speed'] * ((stamp_ns - self._start_ns) * 1e-9 - lv['latency'])
         return max(tau, 0.0)
 
-    _fill = None  # the message fields _publish_sample fills in place, set at its first call
-
     def _publish_sample(self, stamp_ns: int):
         with self._lock:
             if self._start_ns is None:  # start, or ~/restart: this sample is the first
@@ -270,27 +262,11 @@ class DaqNode(Node):
         true = self._true
         for j in range(len(true)):
             true[j] = (1.0 - w) * r0[j] + w * r1[j]
-        if self._packed is not None:
-            measured = self._measured
-            self.chain.measure_into(true, measured)
-            self._pub.publish(self._packed.pack(stamp_ns, position=measured))
-            if self._pub_contact is not None:
-                contact = self._cmsg.data
-                contact[0], contact[1] = self._contact_rows[i]  # zero-order hold
-                self._pub_contact.publish(self._cmsg)
-            return
-        # The message path, filled in place: the stamp and the elements of the message's
-        # own arrays.
-        fill = self._fill
-        if fill is None:
-            self._msg.position = [0.0] * len(true)
-            self._cmsg.data = [0, 0]
-            fill = self._fill = (self._msg.header.stamp, self._msg.position, self._cmsg.data)
-        stamp, position, contact = fill
-        stamp.sec, stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        self.chain.measure_into(true, position)
-        self._pub.publish(self._msg)
+        measured = self._measured
+        self.chain.measure_into(true, measured)
+        self._pub.publish(self._packed.pack(stamp_ns, position=measured))
         if self._pub_contact is not None:
+            contact = self._cmsg.data
             contact[0], contact[1] = self._contact_rows[i]  # zero-order hold
             self._pub_contact.publish(self._cmsg)
 

@@ -14,8 +14,8 @@ can end in stray bytes that rosbags refuses); tests/test_packed.py reads every p
 back with both rclpy and rosbags.
 
 The places are found by serializing sentinel values and looking for each one's bytes, which
-must occur exactly once; anything else raises ``ValueError`` (then the caller keeps the
-message path).  Only fixed-length runs of float64 and a ``builtin_interfaces/Time`` stamp are
+must occur exactly once; anything else raises ``ValueError`` (the node then does not start,
+saying why).  Only fixed-length runs of float64 and a ``builtin_interfaces/Time`` stamp are
 rewritten: names, lengths and strings stay as in the template.
 """
 
