@@ -187,11 +187,18 @@ class Client:
     def __init__(self, name):
         rclpy.init()
         self.node = rclpy.create_node(name)
-        self.set = self.node.create_client(SetParameters, f'{NODE}/set_parameters')
-        self.set_atomic = self.node.create_client(SetParametersAtomically,
-                                                  f'{NODE}/set_parameters_atomically')
-        # Deep response queues: a burst's answers must not overwrite each other here.
+        # Deep response queues: a burst's answers must not overwrite each other here.  A
+        # client's response reader also receives the answers to every other client of the
+        # same service (rmw_fastrtps discards them only when they are taken), so with the
+        # default depth of 10 the other fuzzing client's answers, 300 a second, pushed
+        # some of this client's own out of the queue before they were taken: the node had
+        # answered them (seen in CI and here, about 1 run in 8).
         deep = qos_profile_parameters
+        self.set = self.node.create_client(SetParameters, f'{NODE}/set_parameters',
+                                           qos_profile=deep)
+        self.set_atomic = self.node.create_client(SetParametersAtomically,
+                                                  f'{NODE}/set_parameters_atomically',
+                                                  qos_profile=deep)
         self.trigger = {s: self.node.create_client(Trigger, f'{NODE}/{s}', qos_profile=deep)
                         for s in ('perturb', 'reset_phase')}
         self.enable = self.node.create_client(SetBool, f'{NODE}/enable', qos_profile=deep)

@@ -84,8 +84,15 @@ def shell(ws, cmd, source_ws=True, timeout=60):
                           capture_output=True, timeout=timeout)
 
 
-def ros2(ws, *args, expect=None, attempts=3):
-    """Run ``ros2 ARGS``; retry while discovery has not found the node yet."""
+def ros2(ws, *args, expect=None, attempts=8):
+    """
+    Run ``ros2 ARGS``; retry while discovery has not found the node yet.
+
+    With ``--no-daemon`` each command discovers the graph anew and waits only 0.5 s for it
+    (ros2cli's DirectNode; ``ros2 param`` has no ``--spin-time``): on a loaded machine it
+    can say "Node not found" for a node that is running (seen in CI, three times in a row a
+    second after the same node had answered).  A user would run it again; so does this.
+    """
     cmd = 'ros2 ' + ' '.join(args)
     for _ in range(attempts):
         r = shell(ws, cmd)
