@@ -187,12 +187,11 @@ class Client:
     def __init__(self, name):
         rclpy.init()
         self.node = rclpy.create_node(name)
-        # Deep response queues: a burst's answers must not overwrite each other here.  A
-        # client's response reader also receives the answers to every other client of the
-        # same service (rmw_fastrtps discards them only when they are taken), so with the
-        # default depth of 10 the other fuzzing client's answers, 300 a second, pushed
-        # some of this client's own out of the queue before they were taken: the node had
-        # answered them (seen in CI and here, about 1 run in 8).
+        # Deep response queues: a burst's answers must not overwrite each other here.  With
+        # the default depth of 10, answers the node had sent (its log showed each request
+        # handled) never arrived while the other fuzzing client was busy (CI, and here about
+        # 1 run in 8; none in 20 runs with these).  Our reading: with rmw_fastrtps a
+        # client's response reader also holds the other clients' answers until taken.
         deep = qos_profile_parameters
         self.set = self.node.create_client(SetParameters, f'{NODE}/set_parameters',
                                            qos_profile=deep)
