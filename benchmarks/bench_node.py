@@ -74,6 +74,8 @@ CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
 NODE_TOPIC = '/cocpg/reference'
 BASELINE_NAME = 'bench_baseline'
 BASELINE_TOPIC = f'/{BASELINE_NAME}/reference'
+FLOOR_NAME = 'bench_floor'
+FLOOR_TOPIC = f'/{FLOOR_NAME}/reference'
 DAQ_TOPIC = '/daq/joint_states'
 OLD_TREE = ['']  # --old-tree
 JOINT_NAMES = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
@@ -233,6 +235,47 @@ def run_baseline(rate_hz, out_dir):
     return 0
 
 
+# -- floor role ----------------------------------------------------------------------------
+
+def run_floor(rate_hz, out_dir):
+    """
+    Publish as cocpg_node does (its sample loop, packed messages) with no model at all.
+
+    ``FixedRateLoop`` (the node's sleep to absolute deadlines, cocpg_ros/fixed_rate.py)
+    publishes a constant JointState (4 joints) on ``~/reference`` and a Float64 on
+    ``~/phase`` every sample, pre-serialized as the node does (cocpg_ros/packed.py), same
+    QoS; the executor spins as in ``run_node`` (the node's 1 Hz diagnostics are left out).
+    What cocpg_node costs beyond this is the model, map, limits and bookkeeping; what this
+    costs is rclpy, Fast DDS and the interpreter's wake-ups.
+    """
+    from cocpg_ros import packed
+    from cocpg_ros.fixed_rate import FixedRateLoop, spin
+    from std_msgs.msg import Float64
+    rclpy.init()
+    node = Node(FLOOR_NAME)
+    qos = QoSProfile(depth=PUB_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+    pub_ref = node.create_publisher(JointState, '~/reference', qos)
+    pub_phase = node.create_publisher(Float64, '~/phase', qos)
+    p_ref, p_phase = packed.joint_state(list(JOINT_NAMES)), packed.float64()
+    pos, vel = (0.1, -0.1, 0.5, 0.2), (0.0, 0.0, 0.0, 0.0)
+
+    def emit(stamp_ns):
+        pub_ref.publish(p_ref.pack(stamp_ns, position=pos, velocity=vel))
+        pub_phase.publish(p_phase.pack(data=(0.5,)))
+
+    loop = FixedRateLoop(node, rate_hz, emit, 'floor_loop')
+    loop.start()
+    try:
+        spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        loop.stop()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
 # -- commander role -------------------------------------------------------------------------
 
 def run_commander(rate_hz, out_dir):
@@ -292,7 +335,8 @@ def run_commander(rate_hz, out_dir):
 # -- main role ------------------------------------------------------------------------------
 
 
-def measure(kind, rate_hz, duration, warmup, tmp, node_params=(), commands_hz=0.0):
+def measure(kind, rate_hz, duration, warmup, tmp, node_params=(), commands_hz=0.0,
+            with_daq=False):
     """
     Run one configuration: subscriber, then node or baseline; warm up, measure, stop.
 
@@ -312,6 +356,10 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=(), commands_hz=0.
         Extra ``NAME:=VALUE`` parameters for cocpg_node (``--node-param``).
     commands_hz : float
         Commands per second sent during the window (``--commands``; 0: none).
+    with_daq : bool
+        Run ``daq_node`` (1 kHz, the shipped recording) beside the node (``--with-daq``:
+        with ``--node-param sync.enabled:=true``, the node with its sync on); its CPU is
+        not the node's and is not counted.
 
     Returns
     -------
@@ -330,7 +378,8 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=(), commands_hz=0.
     os.makedirs(out)
     env = child_env()
     me = os.path.abspath(__file__)
-    topic = {'cocpg': NODE_TOPIC, 'old': NODE_TOPIC, 'daq': DAQ_TOPIC}.get(kind, BASELINE_TOPIC)
+    topic = {'cocpg': NODE_TOPIC, 'old': NODE_TOPIC, 'daq': DAQ_TOPIC,
+             'floor': FLOOR_TOPIC}.get(kind, BASELINE_TOPIC)
     sub_log = os.path.join(out, 'subscriber.log')
     pub_log = os.path.join(out, f'{kind}.log')
     with open(sub_log, 'w') as f:
@@ -348,8 +397,13 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=(), commands_hz=0.
     elif kind == 'daq':
         cmd = [sys.executable, '-m', 'cocpg_ros.daq_node', '--ros-args', '-p',
                f'rate_hz:={rate_hz}']
-    else:
-        cmd = [sys.executable, me, '--role', 'baseline', '--rate', str(rate_hz), '--out', out]
+    else:  # baseline or floor: this script in that role
+        cmd = [sys.executable, me, '--role', kind, '--rate', str(rate_hz), '--out', out]
+    daq = None
+    if with_daq:
+        with open(os.path.join(out, 'daq_beside.log'), 'w') as f:
+            daq = subprocess.Popen([sys.executable, '-m', 'cocpg_ros.daq_node'], env=env,
+                                   cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
     with open(pub_log, 'w') as f:
         pub = subprocess.Popen(cmd, env=pub_env, cwd=ROOT if kind != 'old' else OLD_TREE[0],
                                stdout=f, stderr=subprocess.STDOUT)
@@ -387,6 +441,8 @@ def measure(kind, rate_hz, duration, warmup, tmp, node_params=(), commands_hz=0.
         if commands_hz > 0 and commander is not None:
             stop(commander, 'commander')
         stop(pub, kind)
+        if daq is not None:
+            stop(daq, 'daq beside')
         time.sleep(0.5)  # let the subscriber take what is still in flight
         stop(sub, 'subscriber')
     wall = m1 - m0
@@ -529,6 +585,7 @@ def _pairs(ms, a, b):
 def print_repeats(trials, args):
     """Print every trial's CPU, loss and lateness, and the ratios of the medians."""
     names = {'cocpg': 'cocpg_node', 'baseline': 'bare rclpy timer', 'daq': 'daq_node',
+             'floor': 'floor (sample loop + 2 packed publishes, no model)',
              'old': 'cocpg_node of --old-tree'}
     print(f'{args.repeats} alternating repeats of {args.duration:g} s per configuration.')
     print()
@@ -547,10 +604,14 @@ def print_repeats(trials, args):
               f'{", ".join(format(m["load"], ".2f") for m in ms)} |')
     print()
     for rate in args.rates:
-        for kind in ('cocpg', 'daq', 'old'):
+        for kind in ('cocpg', 'daq', 'old', 'floor'):
             if (kind, rate) in med and ('baseline', rate) in med:
                 print(f'- CPU {names[kind]} / bare timer at {rate} Hz (medians): '
                       f'{med[kind, rate] / med["baseline", rate]:.2f}')
+        if ('floor', rate) in med and ('cocpg', rate) in med:
+            print(f'- CPU cocpg_node - floor at {rate} Hz (medians): '
+                  f'{med["cocpg", rate] - med["floor", rate]:.1f} points of a core (the model, '
+                  'map, limits and bookkeeping)')
         if ('old', rate) in med and ('cocpg', rate) in med:
             print(f'- CPU cocpg_node / cocpg_node of --old-tree at {rate} Hz (medians): '
                   f'{med["cocpg", rate] / med["old", rate]:.2f}')
@@ -589,16 +650,22 @@ def main(argv=None):
                         help='measure every configuration this often, alternating the order '
                         '(each repeat flips it); ratios are of the medians')
     parser.add_argument('--kinds', nargs='+', default=['cocpg', 'baseline'],
-                        choices=('cocpg', 'baseline', 'daq', 'old'),
-                        help='what to measure: cocpg_node, the bare timer, daq_node, and '
-                        '"old": cocpg_node from --old-tree')
+                        choices=('cocpg', 'baseline', 'daq', 'old', 'floor'),
+                        help='what to measure: cocpg_node, the bare timer, daq_node, '
+                        '"old": cocpg_node from --old-tree, and "floor": the node\'s sample '
+                        'loop publishing the same two messages with no model (what any '
+                        'Python node of this design costs)')
     parser.add_argument('--old-tree', metavar='DIR', default='',
                         help='a source tree of an earlier cocpg_node (e.g. from git archive '
                         'of a commit) for --kinds old')
     parser.add_argument('--commands', type=float, default=0.0, metavar='HZ',
                         help='send cocpg_node (and --kinds old) HZ commands per second during '
                         'the window: set omega / ~/enable, alternately (default 0: none)')
-    parser.add_argument('--role', choices=('main', 'subscriber', 'baseline', 'commander'),
+    parser.add_argument('--with-daq', action='store_true',
+                        help='run daq_node beside cocpg_node (and --kinds old), not counted; '
+                        'with --node-param sync.enabled:=true the node syncs to it')
+    parser.add_argument('--role', choices=('main', 'subscriber', 'baseline', 'floor',
+                                           'commander'),
                         default='main',
                         help=argparse.SUPPRESS)
     parser.add_argument('--out', help=argparse.SUPPRESS)
@@ -609,6 +676,8 @@ def main(argv=None):
         return run_subscriber(args.out, args.topic)
     if args.role == 'baseline':
         return run_baseline(int(args.rate), args.out)
+    if args.role == 'floor':
+        return run_floor(int(args.rate), args.out)
     if args.role == 'commander':
         return run_commander(args.rate, args.out)
 
@@ -629,7 +698,8 @@ def main(argv=None):
                     results[kind, rate] = analyse(
                         measure(kind, rate, args.duration, args.warmup, tmp,
                                 args.node_param if kind in ('cocpg', 'old') else (),
-                                args.commands if kind in ('cocpg', 'old') else 0.0), rate)
+                                args.commands if kind in ('cocpg', 'old') else 0.0,
+                                args.with_daq and kind in ('cocpg', 'old')), rate)
                     m = results[kind, rate]
                     m['load'] = os.getloadavg()[0]
                     trials.setdefault((kind, rate), []).append(m)
@@ -651,6 +721,7 @@ def main(argv=None):
         print()
     cols = [(kind, rate) for rate in args.rates for kind in args.kinds]
     names = {'cocpg': 'cocpg_node', 'baseline': 'baseline timer', 'daq': 'daq_node',
+             'floor': 'floor',
              'old': 'cocpg_node before'}
     print('| Metric | ' + ' | '.join(f'{names[k]} {r / 1000:g} kHz' for k, r in cols) + ' |')
     print('|---|' + '---:|' * len(cols))

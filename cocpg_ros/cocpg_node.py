@@ -640,6 +640,7 @@ class CocpgNode(Node):
     def destroy_node(self):
         """Stop the sample loop and the worker, then destroy the node."""
         self.stop()
+        self._sync.close()
         return super().destroy_node()
 
     def _publish_sample(self, stamp_ns: int):

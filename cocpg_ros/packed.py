@@ -146,3 +146,76 @@ def float64_array(n: int) -> Packed:
     def data(m, v):
         m.data = v
     return Packed(Float64MultiArray(), [('data', data, n)])
+
+
+class JointStateReader:
+    """
+    Read the stamp and the positions of a serialized ``sensor_msgs/JointState``.
+
+    The sync takes every measurement (1 kHz); rclpy's conversion of each one into a Python
+    message costs about 12 us, a few ``struct.unpack_from`` calls a fraction of that.
+    :meth:`read` returns ``(stamp_s, names, positions)``; ``names`` is the raw bytes of the
+    name sequence (for the caller to recognise a layout it has seen, without decoding it) or
+    a tuple of ``str`` when ``decode_names`` is true; ``positions`` a tuple of floats.  A
+    message that is not a well-formed JointState raises ``ValueError`` with the reason.
+    Both CDR encapsulations (little and big endian) are read; alignment is counted from the
+    end of the 4-byte encapsulation header, as in XCDR1.
+    """
+
+    _U32 = {'<': struct.Struct('<I'), '>': struct.Struct('>I')}
+    _STAMP = {'<': struct.Struct('<iI'), '>': struct.Struct('>iI')}
+
+    @classmethod
+    def read(cls, raw: bytes, decode_names: bool = False):
+        """Return ``(stamp_s, names, positions)`` of the serialized JointState ``raw``."""
+        try:
+            return cls._read(raw, decode_names)
+        except struct.error as e:
+            raise ValueError(f'a truncated JointState ({len(raw)} bytes: {e})') from None
+
+    @classmethod
+    def _read(cls, raw: bytes, decode_names: bool):
+        n_raw = len(raw)
+        if n_raw < 16 or raw[0] != 0 or raw[1] not in (0, 1):
+            raise ValueError('not a CDR message (its encapsulation header is missing)')
+        order = '<' if raw[1] == 1 else '>'
+        u32 = cls._U32[order]
+        sec, nsec = cls._STAMP[order].unpack_from(raw, 4)
+        at = 12
+        (n,) = u32.unpack_from(raw, at)  # header.frame_id, a string with its NUL
+        at += 4 + n
+        at += -(at - 4) % 4
+        names_at = at
+        (count,) = u32.unpack_from(raw, at)
+        at += 4
+        if count > (n_raw - at) // 5:
+            raise ValueError(f'a JointState of {count} names in {n_raw} bytes')
+        for _ in range(count):
+            at += -(at - 4) % 4
+            (n,) = u32.unpack_from(raw, at)
+            at += 4 + n
+        names = raw[names_at:at]
+        if decode_names:
+            names = cls._decode_names(raw, names_at, count, u32)
+        at += -(at - 4) % 4
+        (count,) = u32.unpack_from(raw, at)
+        at += 4
+        if count:
+            at += -(at - 4) % 8
+        if at + 8 * count > n_raw:
+            raise ValueError(f'a JointState of {count} positions in {n_raw} bytes')
+        positions = struct.unpack_from(f'{order}{count}d', raw, at)
+        return sec + 1e-9 * nsec, names, positions
+
+    @staticmethod
+    def _decode_names(raw: bytes, at: int, count: int, u32) -> Tuple[str, ...]:
+        out = []
+        at += 4
+        for _ in range(count):
+            at += -(at - 4) % 4
+            (n,) = u32.unpack_from(raw, at)
+            if n < 1 or raw[at + 4 + n - 1] != 0:
+                raise ValueError('a JointState name that is not a NUL-terminated string')
+            out.append(raw[at + 4:at + 4 + n - 1].decode('utf-8', 'replace'))
+            at += 4 + n
+        return tuple(out)

@@ -3,8 +3,15 @@ The node side of the sync with the wearer (cocpg_core/sync.py): parameters, topi
 
 With ``sync.enabled`` the node subscribes to the measured joint states (``/daq/joint_states``,
 remappable) and feeds the driving hip (``sync.joint``) and, with ``sync.both_hips``, the other
-hip to a :class:`~cocpg_core.sync.PhaseSync` in the subscription callback (the executor
-thread); a gait event's steering goes to the reference as a command the sample thread
+hip to a :class:`~cocpg_core.sync.PhaseSync` on the executor thread.  The measurements are
+taken in batches, every ``POLL_PERIOD_S``, not one callback each: at 1 kHz a callback per
+message cost the node more than half a core (the executor's wake-up and dispatch and rclpy's
+conversion of each message, docs/BENCHMARKS.md "The sync's cost"), for an estimator that
+works on the measurements' own stamps and so loses nothing by reading them 20 ms later.  The
+subscription belongs to a hidden helper node (``_cocpg_sync_reader``, never spun, the same
+participant) so that no executor wakes for each message; the timer takes whatever arrived
+(serialized; :class:`~cocpg_ros.packed.JointStateReader` reads stamp and positions).  A gait
+event's steering goes to the reference as a command the sample thread
 takes between two samples (cocpg_ros/handoff.py), and the sample thread hands its phase per
 sample back through a bounded queue that the executor moves into the
 :class:`~cocpg_core.sync.PhaseHistory` before it reads it: no lock between the two threads.
@@ -21,15 +28,24 @@ from cocpg_core.sync import (map_offset, merge, PhaseHistory, PhaseSync, STATES,
                              SyncConfig)
 from cocpg_ros.gait_io import JOINT_TOPIC
 from cocpg_ros.node_params import names, NODE_PARAMS
+from cocpg_ros.packed import JointStateReader
 from cocpg_ros.ros_params import declare_table
+import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 PREFIX = 'sync.'
 CHECK_PERIOD_S = 0.1  # dropout check and ~/sync publication
+POLL_PERIOD_S = 0.02  # the measurements that arrived are taken this often (s)
+READER_DEPTH = 1000  # measurements the subscription keeps between two takes (1 s at 1 kHz)
+READER_NAME = '_cocpg_sync_reader'  # the hidden node that holds the subscription
 # ~/sync data, in this order.  Unknown values (no estimate yet) are -1 (frequency) or 0.
 SYNC_FIELDS = ('omega_hz', 'frequency_estimate_hz', 'phase_error', 'event_stamp_s', 'state')
+
+
+def _never_called(_msg) -> None:
+    """Do nothing: the reader node is never spun (its messages are taken by a timer)."""
 
 
 class SyncWiring:
@@ -68,6 +84,9 @@ class SyncWiring:
         self.joint = cfg['joint']
         self.ps.event_phase = self._event_phase()
         self._sub = None
+        self._reader = None  # the hidden node of the subscription (made at the first enable)
+        self._poll = None  # the timer that takes the measurements
+        self._malformed = 0  # measurements that could not be read
         self._index = None  # (names, index of the driving hip, of the other hip or None)
         self._qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = node.create_publisher(Float64MultiArray, '~/sync', self._qos)
@@ -92,17 +111,44 @@ class SyncWiring:
         if cfg['enabled'] and not self.enabled:
             self.enabled = True
             self.ps.start()
-            self._sub = self.node.create_subscription(JointState, JOINT_TOPIC,
-                                                      self._on_measurement, self._qos)
+            self._subscribe()
             self.node.get_logger().info(f'sync on: following {self.joint} on '
                                         f'{self._sub.topic_name}')
         elif not cfg['enabled'] and self.enabled:
             self.enabled = False
-            self.node.destroy_subscription(self._sub)
-            self._sub = None
+            self._unsubscribe()
             self.ps.stop()
             self._commands.post(self._ref.release_omega)
             self.node.get_logger().info('sync off: omega returns to its parameter')
+
+    def _subscribe(self) -> None:
+        # The topic as the node resolves it (its remappings, node-specific ones included);
+        # the reader takes no remappings of its own, so the name is not remapped twice.
+        topic = self.node.resolve_topic_name(JOINT_TOPIC)
+        if self._reader is None:
+            self._reader = rclpy.create_node(
+                READER_NAME, namespace=self.node.get_namespace(), context=self.node.context,
+                use_global_arguments=False, enable_rosout=False,
+                start_parameter_services=False)
+        qos = QoSProfile(depth=READER_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self._sub = self._reader.create_subscription(JointState, topic, _never_called, qos,
+                                                     raw=True)
+        self._poll = self.node.create_timer(POLL_PERIOD_S, self._take_measurements)
+
+    def _unsubscribe(self) -> None:
+        self.node.destroy_timer(self._poll)
+        self._poll = None
+        self._reader.destroy_subscription(self._sub)
+        self._sub = None
+
+    def close(self) -> None:
+        """Destroy the reader node (the node's destroy_node)."""
+        if self.enabled:
+            self.enabled = False
+            self._unsubscribe()
+        if self._reader is not None:
+            self._reader.destroy_node()
+            self._reader = None
 
     def _event_phase(self) -> float:
         # The right hip's maximum is the generator's phase 0, the left one's phase 0.5.
@@ -131,34 +177,49 @@ class SyncWiring:
     def _now(self) -> float:
         return self.node.get_clock().now().nanoseconds * 1e-9
 
-    def _values(self, msg):
-        """Return (driving hip, other hip or None) of a measurement, NaN if missing."""
-        names = msg.name
+    def _values(self, raw: bytes):
+        """Return (stamp, driving hip, other hip or None) of a serialized measurement."""
+        stamp, names, pos = JointStateReader.read(raw)
         idx = self._index
         if idx is None or idx[0] != names:
             hips = self.node.joint_names_param()[:2]
             other = hips[1] if self.joint == hips[0] else hips[0]
-            listed = list(names)
-            if self.joint not in listed:
-                return math.nan, None  # the joint is missing: an invalid sample
-            idx = self._index = (listed, listed.index(self.joint),
-                                 listed.index(other) if other in listed else None)
-        pos = msg.position
-        try:
-            value = float(pos[idx[1]])
-        except IndexError:
-            return math.nan, None
+            listed = JointStateReader.read(raw, decode_names=True)[1]
+            idx = self._index = (names, listed.index(self.joint) if self.joint in listed
+                                 else None, listed.index(other) if other in listed else None)
+        if idx[1] is None or idx[1] >= len(pos):
+            return stamp, math.nan, None  # the joint is missing: an invalid sample
+        value = pos[idx[1]]
         if idx[2] is None or idx[2] >= len(pos):
-            return value, None
-        return value, float(pos[idx[2]])
+            return stamp, value, None
+        return stamp, value, pos[idx[2]]
 
-    def _on_measurement(self, msg) -> None:
-        if not self.enabled:
+    def _take_measurements(self) -> None:
+        """Take every measurement that arrived since the last call (the poll timer)."""
+        sub = self._sub
+        if sub is None or not self.enabled:
             return
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        value, other = self._values(msg)
+        now = self._now()
+        take = sub.handle.take_message
+        while True:
+            got = take(JointState, True)
+            if got is None:
+                return
+            try:
+                stamp, value, other = self._values(got[0])
+            except ValueError as e:
+                self._malformed += 1
+                if self._malformed <= 3:
+                    self.node.get_logger().warning(f'sync: a measurement on '
+                                                   f'{sub.topic_name} could not be read: {e}')
+                stamp, value, other = math.nan, math.nan, None
+            self._on_measurement(stamp, value, other, now)
+            if not self.enabled:
+                return
+
+    def _on_measurement(self, stamp: float, value: float, other, now: float) -> None:
         ps = self.ps
-        steer, events = ps.measure(stamp, value, self._now(), self._ref.omega, other)
+        steer, events = ps.measure(stamp, value, now, self._ref.omega, other)
         if steer is None and not events:
             return
         self._take_history()

@@ -197,3 +197,52 @@ def test_dropout_nan_frozen_and_clock_reset_run_free_then_relock_without_jump(be
     assert lock is not None and lock <= 5, np.round(100 * errs)
     assert _last_sync(bench)[4] == LOCKED
     _assert_no_jump(bench)
+
+
+def _status_of(fqn):
+    def convert(msg):
+        for st in msg.status:
+            if st.hardware_id == fqn:
+                return {kv.key: kv.value for kv in st.values}
+        return None
+    return convert
+
+
+def test_a_remapped_measurement_topic_is_followed_and_unreadable_messages_are_counted():
+    """
+    Follow the node's remapping; count bytes that are not a JointState as invalid samples.
+
+    The sync's batched reader (a hidden node, cocpg_ros/sync_wiring.py) takes the node's
+    remapping of /daq/joint_states; unreadable messages are said in the log (at most 3
+    times) and the node goes on.  Its own namespace keeps it apart from the module's bench.
+    """
+    remap = ('-r', '/daq/joint_states:=/wearer/joint_states', '-r', '__ns:=/w')
+    daq = start_node(*remap, module='cocpg_ros.daq_node')
+    gen = start_node('--params-file', CONFIG, *remap, '-p', 'output_map:=paper',
+                     '-p', 'sync.enabled:=true')
+    probe = Probe('probe_sync_remap')
+    try:
+        sync = probe.record(Float64MultiArray, '/w/cocpg/sync', lambda m: list(m.data))
+        diag = probe.record(DiagnosticArray, '/diagnostics', _status_of('/w/cocpg'), depth=50)
+
+        def last_diag():
+            got = [m for _, m in probe.snapshot(diag) if m is not None]
+            return got[-1] if got else {}
+        probe.wait_for(lambda: any(m[4] == LOCKED for _, m in probe.snapshot(sync)), 20.0,
+                       'the sync locked on the remapped topic')
+        probe.wait_for(lambda: int(last_diag().get('sync_events', 0)) > 10, 5.0,
+                       'events in the diagnostics')
+        before = int(last_diag()['sync_invalid_samples'])
+        pub = probe.node.create_publisher(JointState, '/wearer/joint_states', 10)
+        for i in range(50):
+            pub.publish(b'\x00\x01\x00\x00' + bytes(range(i % 7 + 3)))  # truncated CDR
+            time.sleep(0.002)
+        probe.wait_for(lambda: int(last_diag().get('sync_invalid_samples', 0)) >= before + 40,
+                       5.0, 'the unreadable messages counted as invalid samples')
+        assert gen.poll() is None
+    finally:
+        probe.close()
+        stop_node(daq)
+        _, err = stop_node(gen)
+    assert gen.returncode == 0 and 'Traceback' not in err, err
+    assert 1 <= err.count('could not be read') <= 3, err[-2000:]

@@ -64,3 +64,37 @@ def test_a_wrong_number_of_values_raises():
     p = packed.joint_state(NAMES)
     with pytest.raises(Exception):
         p.pack(0, position=(1.0, 2.0))
+
+
+def test_the_joint_state_reader_gives_what_rclpy_wrote_for_any_layout():
+    import random
+    from rclpy.serialization import serialize_message
+    rng = random.Random(20261216)
+    for _ in range(300):
+        m = JointState()
+        m.header.frame_id = 'f' * rng.randrange(0, 9)
+        m.header.stamp.sec, m.header.stamp.nanosec = rng.randrange(2 ** 31), rng.randrange(10 ** 9)
+        k = rng.randrange(0, 7)
+        m.name = [''.join(rng.choice('abxyz_') for _ in range(rng.randrange(0, 12)))
+                  for _ in range(k)]
+        m.position = [rng.uniform(-3.0, 3.0) for _ in range(rng.choice([0, k, k + 1]))]
+        m.velocity = [1.0] * rng.randrange(0, 3)
+        for raw in (serialize_message(m), packed.canonical(m)):
+            stamp, names, pos = packed.JointStateReader.read(raw, decode_names=True)
+            assert names == tuple(m.name) and pos == tuple(m.position)
+            assert stamp == m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+            # Undecoded, the names are the raw bytes, the same for the same serialization.
+            assert packed.JointStateReader.read(raw)[1] == packed.JointStateReader.read(
+                bytes(raw))[1]
+
+
+def test_the_joint_state_reader_refuses_what_is_not_a_joint_state_with_a_reason():
+    good = packed.joint_state(NAMES).pack(5, position=(1.0, 2.0, 3.0, 4.0),
+                                          velocity=(0.0,) * 4)
+    # (Only what the sync reads is checked: a message cut within its velocities is read.)
+    bad = [b'', b'\x00\x01\x00\x00', b'\x07\x07' + good[2:], good[:40], good[:60],
+           good[:-80], good[:12] + b'\xff\xff\xff\x7f' + good[16:]]
+    for raw in bad:
+        with pytest.raises(ValueError) as e:
+            packed.JointStateReader.read(raw)
+        assert str(e.value)
