@@ -34,9 +34,11 @@ is sent to run at the cadence estimate with a phase debt ``-phase_gain * e`` (``
 generator's phase minus the wearer's estimate minus ``phase_offset``, now), paid as a
 temporary frequency offset of at most ``max_phase_correction`` of the cadence: omega stays
 within +-10 % of the cadence by default and a larger debt is paid over more strides.  Until
-the first lock after enabling (or after a fault) a large error is taken out by slowing down
-(to at most ``acquire_slowdown`` below the cadence; never faster than the normal bound):
-waiting for the wearer's next stride is quicker than catching up at +10 %.  omega slews at no
+the first lock after enabling (or after a fault) a large error is taken out by a re-phase
+(a cross-fade to the wearer's phase: at the first hip maximum, and once more when the first
+period is measured if the first was made on a guessed cadence); without one
+(``rephase_above`` 0.5) by slowing down (to at most ``acquire_slowdown`` below the cadence,
+default 10 %; never faster than the normal bound).  omega slews at no
 more than ``max_omega_rate``; every output limit of the reference still applies.
 
 Faults (:meth:`PhaseSync.sample`, :meth:`PhaseSync.check`): a sample that is not finite, a
@@ -105,7 +107,7 @@ SYNC_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('hysteresis', 4.0, 0.5, 30.0, 'deg',
               "band of the Schmitt trigger on each hip's midline that cuts it into half-"
               'cycles: larger than the noise, smaller than half the hip range'),
-    ParamSpec('acquire_slowdown', 0.5, 0.0, 0.8, '1',
+    ParamSpec('acquire_slowdown', 0.1, 0.0, 0.8, '1',
               'until the first lock (after enabling or a fault): largest slowdown below the '
               'cadence estimate to wait for the wearer, as a share of it'),
     ParamSpec('event_gate', 0.15, 0.02, 0.5, 'strides',
@@ -525,7 +527,8 @@ class PhaseSync:
         """Acquire again: full-gain tracking, the acquisition's corrections, one re-phase."""
         self._acquired = False
         self._locked = False
-        self._rephased = False  # one re-phase per acquisition
+        self._rephased = False  # a re-phase in this acquisition
+        self._rephased_on_guess = False  # ... made before any period was measured
         self._anchored = False  # a hip maximum seen in this acquisition
 
     def _restart_detection(self) -> None:
@@ -826,7 +829,11 @@ class PhaseSync:
         the gait is not sent to a guess; a wrong cadence estimate moves it by the
         extrapolation time times its error (0.4 s x 5 % of 1 Hz: 2 % of a stride).
         """
-        return not self._rephased and self._anchored
+        if not self._anchored:
+            return False
+        # One re-phase on a guessed cadence (the generator's omega, before any period was
+        # measured) and one once the cadence is measured.
+        return not self._rephased or (self._rephased_on_guess and self.f_med is not None)
 
     def _correction(self, base: float, e: float) -> Steer:
         """Return the debt and its bound for a generator phase error ``e`` (strides, > 0: lead)."""
@@ -836,10 +843,16 @@ class PhaseSync:
             return Steer(base, -c.phase_gain * e, up)
         if abs(e) <= 2.0 * self.lock_tolerance:  # near already (a re-lock): the whole debt
             return Steer(base, -e, up)
-        if abs(e) > c.rephase_above and self._may_rephase():
-            # Acquiring, far off, with a measured cadence: the gait cross-fades to the
-            # wearer's phase (Reference.rephase), omega at the cadence, no debt left.
+        if abs(e) > c.rephase_above and c.rephase_above < 0.5 and (
+                not self._rephased or self._rephased_on_guess):
+            if not self._may_rephase():
+                # Far off, a re-phase not possible yet (no hip maximum, or the cadence not
+                # measured since one on a guess): run at the cadence estimate, no debt.
+                return Steer(base, 0.0, up)
+            # Acquiring, far off: the gait cross-fades to the wearer's phase
+            # (Reference.rephase), omega at the cadence estimate, no debt left.
             self._rephased = True
+            self._rephased_on_guess = self.f_med is None
             self.counters['rephases'] += 1
             return Steer(base, 0.0, up, shift=-e)
         # Acquiring: a lead is waited out; a lag is caught up at +up or, when waiting for

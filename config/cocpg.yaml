@@ -57,7 +57,7 @@ cocpg:
     sync.max_phase_correction: 0.1  # omega within +-this share of the cadence estimate
     sync.phase_offset: 0.0         # strides: generator phase wanted at the hip maximum
     sync.hysteresis: 4.0           # deg: Schmitt band on each hip's midline
-    sync.acquire_slowdown: 0.5     # until the first lock: largest slowdown to wait for the wearer
+    sync.acquire_slowdown: 0.1     # until the first lock: largest slowdown to wait for the wearer
     sync.event_gate: 0.15          # strides: an event farther from the phase estimate is an outlier
     sync.rephase_above: 0.1        # strides: until the first lock, a larger error is cross-faded out at once
 

@@ -69,8 +69,9 @@ SLOW_TESTS = frozenset({
     'test_sync_beats_the_fixed_frequency_generator_on_rms',
     'test_stride_jitter_of_5_percent_stays_within_3_percent_at_the_heel_strikes',
     'test_omega_stays_within_10_percent_of_the_cadence_estimate_once_locked',
-    'test_without_rephase_the_same_error_is_waited_out_at_half_speed',
+    'test_without_rephase_the_same_error_is_waited_out_at_acquire_slowdown',
     'test_a_step_of_speed_is_in_the_cadence_estimate_within_3_percent_in_3_strides',
+    'test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estimate',
 })
 
 

@@ -285,14 +285,15 @@ def test_after_a_dropout_with_the_wearer_elsewhere_it_rephases_and_relocks(rec, 
     _assert_within_limits(out)
 
 
-def test_without_rephase_the_same_error_is_waited_out_at_half_speed(rec):
+def test_without_rephase_the_same_error_is_waited_out_at_acquire_slowdown(rec):
     f = stride_frequency(rec.t, rec.contacts)
     replay = _Jump(rec, 1.0, 9.0, 0.3 / f)
     kw = {'sync_from': SYNC_FROM, 'faults': [Fault('dropout', 8.5, 0.5)]}
-    slow = simulate(replay, 20.0, config=SyncConfig(rephase_above=0.5), **kw)
+    slow = simulate(replay, 20.0, config=SyncConfig(rephase_above=0.5, acquire_slowdown=0.5),
+                    **kw)
     m = slow['t'] > 9.0
     ratio = slow['omega'][m] / slow['f_hat'][m]
-    assert ratio.min() < 0.6 and ratio.max() <= 1.1 + 1e-9  # sync.acquire_slowdown: 50 %
+    assert ratio.min() < 0.6 and ratio.max() <= 1.1 + 1e-9  # sync.acquire_slowdown 0.5
     assert strides_to_lock(_errors(slow, 9.0)[1]) is not None
     _assert_within_limits(slow)
 
@@ -380,3 +381,25 @@ def test_the_phase_history_is_read_across_a_re_anchor_of_the_time_base():
     # inside the jump: the last phase before it (the generator did not move)
     assert h.at(10.95) == pytest.approx(0.799, abs=1e-9)
     assert h.at(9.0) is None and h.at(12.5) is None
+
+
+@pytest.mark.parametrize('speed', [0.8, 1.2])
+def test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estimate(rec, speed):
+    # The user's omega (0.9 Hz) is 27 % above the wearer's cadence at 0.8 and 16 % below it
+    # at 1.2.  Before the first measured period the first hip maximum can only re-phase on
+    # that guess; the cadence then measured allows one more re-phase, and meanwhile the
+    # generator runs at the estimate: never more than 10 % below or above it (it used to
+    # wait at half speed, sync.acquire_slowdown 0.5).
+    cond = CONDITIONS[f'speed {speed}']
+    t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
+    out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), 18.0, start_phase=0.37)
+    m = (out['t'] > SYNC_FROM) & np.isfinite(out['f_hat'])
+    ratio = out['omega'][m] / out['f_hat'][m]
+    # From the user's omega the generator slews to the first estimate (sync.max_omega_rate);
+    # once within 10 % of it, it stays there.
+    near = np.flatnonzero(np.abs(ratio - 1.0) <= 0.10)
+    assert near.size, (ratio.min(), ratio.max())
+    ratio = ratio[near[0]:]
+    assert ratio.min() >= 0.90 - 1e-9 and ratio.max() <= 1.10 + 1e-9, (ratio.min(),
+                                                                       ratio.max())
+    assert res['strides_to_lock'] is not None and res['strides_to_lock'] <= 5, res  # seen 4-5
