@@ -484,15 +484,16 @@ def main():
 
     print('| condition | strides to lock (runs) | phase error RMS % | max % | omega sd % '
           '| omega max / cadence: after enabling, once at cadence, steady '
-          '| limit events (steady) '
+          '| omega min / cadence once at cadence | limit events (steady) '
           '| RMS deg | load |')
-    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- |')
+    print('| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |')
     for name, runs in rows:
         locks = ', '.join(str(i['strides_to_lock']) for i in runs)
         print(f'| {name} | {locks} | {med(runs, "heel_phase_rms_pct"):.2f} | '
               f'{med(runs, "heel_phase_max_pct"):.1f} | {med(runs, "omega_sd_pct"):.2f} | '
               f'{med(runs, "omega_max_ratio"):.2f}, {med(runs, "omega_reached_max_ratio"):.2f}, '
               f'{med(runs, "omega_steady_max_ratio"):.2f} '
+              f'| {med(runs, "omega_reached_min_ratio"):.2f} '
               f'| {med(runs, "limit_events_steady"):.0f} | {med(runs, "rms_deg"):.2f} | '
               f'{med(runs, "load"):.1f} |')
 

@@ -428,6 +428,8 @@ def sync_figures(t, ref, heel, cadence, omega_t, omega, t_on: float, steady_from
     near = np.flatnonzero(on & (np.abs(ratio - 1.0) <= 0.10))
     res['omega_reached_max_ratio'] = (float(ratio[near[0]:].max()) if near.size
                                       else math.nan)
+    res['omega_reached_min_ratio'] = (float(ratio[near[0]:].min()) if near.size
+                                      else math.nan)
     if limit_t is not None and len(limit_t):
         lt, lv = np.asarray(limit_t, float), np.asarray(limit, float)
         i0 = np.searchsorted(lt, steady_from)
