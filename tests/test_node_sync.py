@@ -192,7 +192,10 @@ def test_dropout_nan_frozen_and_clock_reset_run_free_then_relock_without_jump(be
     probe.wait_for(lambda: len([1 for t, _ in probe.snapshot(bench['rec']['meas'])
                                 if t > t_mono]) > 100, 20.0, 'the DAQ again')
     t_back = time.time()
-    time.sleep(6.0)
+    # 8 s: about 7 strides at speed 1, so that a re-lock at the 5th still has strides after
+    # it to be judged on (with 6 s, one CI run had only 4 events before the end, the last at
+    # 5 %, and could not say).
+    time.sleep(8.0)
     lock, errs = _lock_after(bench, t_back, t_mono)
     assert lock is not None and lock <= 5, np.round(100 * errs)
     assert _last_sync(bench)[4] == LOCKED
