@@ -524,7 +524,7 @@ class PhaseSync:
         self._new_acquisition()
 
     def _new_acquisition(self) -> None:
-        """Acquire again: full-gain tracking, the acquisition's corrections, one re-phase."""
+        """Acquire again: full-gain tracking, the acquisition's corrections, its re-phases."""
         self._acquired = False
         self._locked = False
         self._rephased = False  # a re-phase in this acquisition
@@ -820,19 +820,23 @@ class PhaseSync:
             history.shift(steer.shift)
         return steer
 
+    def _rephase_left(self) -> bool:
+        """Whether this acquisition has a re-phase left (none, or one made on a guess)."""
+        return not self._rephased or self._rephased_on_guess
+
     def _may_rephase(self) -> bool:
         """
-        Whether a re-phase may be asked now: once per acquisition, after a hip's maximum.
+        Whether a re-phase may be asked now: after a hip's maximum, at most twice.
 
         The wearer's phase then rests on an event whose phase is known (the anchor, or the
         other hip's maximum half a stride on) and on a short extrapolation from it, so that
         the gait is not sent to a guess; a wrong cadence estimate moves it by the
-        extrapolation time times its error (0.4 s x 5 % of 1 Hz: 2 % of a stride).
+        extrapolation time times its error (0.4 s x 5 % of 1 Hz: 2 % of a stride).  One
+        re-phase may be made on a guessed cadence (the generator's omega, before any period
+        was measured), and one more once the cadence is measured.
         """
         if not self._anchored:
             return False
-        # One re-phase on a guessed cadence (the generator's omega, before any period was
-        # measured) and one once the cadence is measured.
         return not self._rephased or (self._rephased_on_guess and self.f_med is not None)
 
     def _correction(self, base: float, e: float) -> Steer:
@@ -843,8 +847,7 @@ class PhaseSync:
             return Steer(base, -c.phase_gain * e, up)
         if abs(e) <= 2.0 * self.lock_tolerance:  # near already (a re-lock): the whole debt
             return Steer(base, -e, up)
-        if abs(e) > c.rephase_above and c.rephase_above < 0.5 and (
-                not self._rephased or self._rephased_on_guess):
+        if abs(e) > c.rephase_above and c.rephase_above < 0.5 and self._rephase_left():
             if not self._may_rephase():
                 # Far off, a re-phase not possible yet (no hip maximum, or the cadence not
                 # measured since one on a guess): run at the cadence estimate, no debt.
