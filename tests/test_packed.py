@@ -98,3 +98,20 @@ def test_the_joint_state_reader_refuses_what_is_not_a_joint_state_with_a_reason(
         with pytest.raises(ValueError) as e:
             packed.JointStateReader.read(raw)
         assert str(e.value)
+
+
+def test_the_joint_state_reader_reads_big_endian_cdr_too():
+    msg_type = STORE.types['sensor_msgs/msg/JointState']
+    header_type = STORE.types['std_msgs/msg/Header']
+    time_type = STORE.types['builtin_interfaces/msg/Time']
+    import numpy as np
+    for frame, names, pos in (('', NAMES, [0.1, -0.2, 0.3, 0.4]), ('base', ['a', 'bb'], [1.5]),
+                              ('x' * 7, [], [])):
+        msg = msg_type(header=header_type(stamp=time_type(sec=12, nanosec=345), frame_id=frame),
+                       name=names, position=np.array(pos, dtype=np.float64),
+                       velocity=np.array([], dtype=np.float64),
+                       effort=np.array([], dtype=np.float64))
+        raw = bytes(STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState', little_endian=False))
+        assert raw[1] == 0  # CDR_BE
+        stamp, got_names, got_pos = packed.JointStateReader.read(raw, decode_names=True)
+        assert stamp == 12 + 345e-9 and got_names == tuple(names) and got_pos == tuple(pos)
