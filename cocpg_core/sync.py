@@ -847,7 +847,8 @@ class PhaseSync:
             return Steer(base, -c.phase_gain * e, up)
         if abs(e) <= 2.0 * self.lock_tolerance:  # near already (a re-lock): the whole debt
             return Steer(base, -e, up)
-        if abs(e) > c.rephase_above and c.rephase_above < 0.5 and self._rephase_left():
+        # (|e| <= 0.5 always, so rephase_above 0.5 means never.)
+        if abs(e) > c.rephase_above and self._rephase_left():
             if not self._may_rephase():
                 # Far off, a re-phase not possible yet (no hip maximum, or the cadence not
                 # measured since one on a guess): run at the cadence estimate, no debt.

@@ -214,8 +214,6 @@ class SyncWiring:
                                                    f'{sub.topic_name} could not be read: {e}')
                 stamp, value, other = math.nan, math.nan, None
             self._on_measurement(stamp, value, other, now)
-            if not self.enabled:
-                return
 
     def _on_measurement(self, stamp: float, value: float, other, now: float) -> None:
         ps = self.ps
