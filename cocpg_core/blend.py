@@ -109,9 +109,10 @@ class OmegaSteer:
     omega as the sync steers it: a base frequency plus a bounded phase-correcting offset.
 
     Each sample omega moves towards ``base + debt / tau`` (``tau`` =
-    ``CORRECTION_STRIDES / base`` s), the offset capped at ``max_offset * base``, by at most
-    ``max_rate * dt``, within ``[omega_min, omega_max]``; the phase the generator gains on
-    ``base`` is taken off ``debt``.  So omega is continuous and the phase C1.
+    ``CORRECTION_STRIDES / base`` s), the offset capped at ``max_offset * base``, that target
+    within ``[omega_min, omega_max]``, by at most ``max_rate * dt`` (an omega outside the
+    range slews into it); the phase the generator gains on ``base`` is taken off ``debt``.
+    So omega is continuous and the phase C1.
     """
 
     CORRECTION_STRIDES = 0.25
@@ -149,11 +150,14 @@ class OmegaSteer:
         cap = self.max_offset * base
         off = cap if off > cap else (-cap if off < -cap else off)
         step = self.max_rate * dt
-        d = base + off - omega
+        # The target within [omega_min, omega_max]; omega slews to it, so that an omega
+        # outside the range (the user's, when the sync takes over) moves in without a jump.
+        target = base + off
+        target = self.omega_max if target > self.omega_max else (
+            self.omega_min if target < self.omega_min else target)
+        d = target - omega
         d = step if d > step else (-step if d < -step else d)
         omega += d
-        omega = self.omega_max if omega > self.omega_max else (
-            self.omega_min if omega < self.omega_min else omega)
         self.debt -= (omega - base) * dt
         return omega
 
