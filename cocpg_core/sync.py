@@ -70,7 +70,7 @@ WINDOW_DEFAULT_S = 2.0   # s: that window before a cadence is known
 WINDOW_MAX_S = 4.0       # s: bins kept
 MIN_HALF = 0.15          # strides: the shortest half-cycle (shorter: noise on the band)
 EXTREME_SHARE = 0.25     # an extreme is the centroid of the outer quarter of the range
-TRACKER_GAIN = 0.3       # share of each event's phase innovation taken by the tracker
+TRACKER_GAIN = 0.5       # share of each event's phase innovation taken by the tracker
 OFFSET_GAIN = 0.2        # share of each stride's new place of an event in its learned phase
 PERIOD_STRIDES = 1.0     # strides of period measurements whose median gives the cadence
 MEDIAN_BAND = 0.1       # the tracker's frequency stays within this of the median period
@@ -89,7 +89,7 @@ SYNC_SPECS: Tuple[ParamSpec, ...] = (
               'share of the way the cadence estimate moves to the median stride frequency '
               'of the last two strides at each stride-period measurement (8 per stride with '
               'both hips; 1: the median itself)'),
-    ParamSpec('phase_gain', 0.25, 0.0, 1.0, '1',
+    ParamSpec('phase_gain', 0.4, 0.0, 1.0, '1',
               'share of the phase error to the wearer paid at each gait event (8 per stride '
               'with both hips), as a temporary frequency offset'),
     ParamSpec('omega_min', 0.3, SPECS['omega'].low, SPECS['omega'].high, 'Hz',

@@ -50,7 +50,7 @@ cocpg:
     sync.both_hips: true           # gait events from both hips (8 per stride), not one (4)
     sync.timeout: 0.2              # s without a valid (or with a frozen) sample: run free
     sync.frequency_gain: 0.03      # share of the way to the measured stride frequency per event
-    sync.phase_gain: 0.25          # share of the phase error paid at each gait event
+    sync.phase_gain: 0.4           # share of the phase error paid at each gait event
     sync.omega_min: 0.3            # Hz, lowest frequency the sync may set
     sync.omega_max: 2.0            # Hz, highest
     sync.max_omega_rate: 2.0       # Hz/s, largest rate of change of omega under sync

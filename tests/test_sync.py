@@ -78,9 +78,13 @@ def test_stride_jitter_of_5_percent_stays_within_3_percent_at_the_heel_strikes(r
     cond = CONDITIONS['jitter 5%']
     t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
     out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), 24.0, start_phase=0.37)
-    assert res['heel_phase_rms_pct'] <= 3.0, res   # seen 2.6 %
+    assert res['heel_phase_rms_pct'] <= 3.0, res   # seen 2.4 % (2.6 % with the old gains)
     assert res['omega_sd_pct'] <= 3.5, res         # seen 3.3 % (the wearer's own: 2.9 %)
-    assert res['omega_steady_max_ratio'] <= 1.10, res
+    # Against the mean cadence: the estimate follows each stride (+-5 % here) and omega
+    # stays within 10 % of the estimate (the test below), so it may pass 1.10 of the mean
+    # by a little: seen 1.100 with this seed, 1.11-1.12 with seeds 1-4 (with the old
+    # gains, tracker 0.3 and phase_gain 0.25, too).
+    assert res['omega_steady_max_ratio'] <= 1.13, res
     assert res['limit_events_steady'] == 0, res
 
 
@@ -204,6 +208,22 @@ def test_steer_omega_pays_the_phase_debt_with_a_bounded_offset():
     for _ in range(1100):
         ref.tick()
     assert ref.omega == 1.0 and ref.steering is None
+
+
+def test_an_omega_outside_the_sync_range_slews_into_it_without_a_jump():
+    # The user's omega (1.8 Hz) above sync.omega_max (1.2 Hz) when the sync takes over.
+    ref = Reference(CocpgParams(omega=1.8), RATE)
+    for _ in range(3000):
+        ref.tick()
+    ref.steer_omega(1.0, 0.0, 0.3, 1.2, 2.0, 0.1)
+    omegas = []
+    for _ in range(1000):
+        ref.tick()
+        omegas.append(ref.omega)
+    omegas = np.array([1.8] + omegas)
+    assert np.abs(np.diff(omegas)).max() <= 2.0 / RATE + 1e-12  # no jump to 1.2 Hz
+    inside = omegas[500:]  # in range after the slew (0.3 s); the phase gained meanwhile is
+    assert inside.max() <= 1.2 + 1e-12 and inside.min() >= 0.9 - 1e-12  # paid at -10 %
 
 
 @pytest.mark.parametrize('args, allowed', [
