@@ -113,6 +113,10 @@ SYNC_SPECS: Tuple[ParamSpec, ...] = (
     ParamSpec('event_gate', 0.15, 0.02, 0.5, 'strides',
               "a gait event farther than this from the tracker's phase estimate is rejected "
               'as an outlier'),
+    ParamSpec('backlog', 3.0, 0.0, 3.5, 's',
+              'measurements of the last this many seconds, kept while the sync is off, that '
+              "it starts from when enabled (the wearer's last strides: a lock about two "
+              'strides sooner); 0: the measurements are subscribed to only while it is on'),
     ParamSpec('rephase_above', 0.1, 0.02, 0.5, 'strides',
               'until the first lock (after enabling or a fault): a phase error larger than '
               "this is taken out at once, by cross-fading the gait to the wearer's phase over "
@@ -142,6 +146,7 @@ class SyncConfig:
     acquire_slowdown: float = SYNC_SPEC['acquire_slowdown'].default
     event_gate: float = SYNC_SPEC['event_gate'].default
     rephase_above: float = SYNC_SPEC['rephase_above'].default
+    backlog: float = SYNC_SPEC['backlog'].default
     both_hips: bool = True  # events from both hips (else the driving hip only)
 
     def __post_init__(self):
@@ -808,8 +813,10 @@ class PhaseSync:
                      - self.map_offset)
         if abs(e_k) <= self.lock_tolerance:
             self._locked = True
-            # Acquired (gentle correction from now on) once well inside the tolerance.
-            self._acquired = self._acquired or abs(e_k) <= 0.5 * self.lock_tolerance
+            # Acquired (gentle correction from now on) once well inside the tolerance with a
+            # measured cadence (not on a guessed one: its next events would drift off).
+            self._acquired = self._acquired or (abs(e_k) <= 0.5 * self.lock_tolerance
+                                                and self.f_med is not None)
         elif abs(e_k) > 2.0 * self.lock_tolerance:
             self._locked = False
         self.state, self.reason = ('locked' if self._locked else 'tracking'), ''

@@ -21,7 +21,7 @@ from .map_params import MapConfig
 from .params import CocpgParams
 from .reference import Reference
 from .strides import parabola_top
-from .sync import map_offset, PhaseHistory, PhaseSync, STATES, SyncConfig, wrap
+from .sync import map_offset, merge, PhaseHistory, PhaseSync, STATES, SyncConfig, wrap
 
 LOCK_TOLERANCE = 0.05  # strides: |phase error| within which a stride counts as locked
 
@@ -71,7 +71,9 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     Run the generator for ``duration`` s against ``replay``; return the streams.
 
     With ``sync`` the driving joint (``joint``, 0 right hip, 1 left hip) is fed to the sync
-    from run time ``sync_from``.  Returns arrays ``t`` (s), ``ref`` (n, 4 rad), ``meas``
+    from run time ``sync_from``, starting from the measurements of the last
+    ``config.backlog`` s before it (taken at once, as the node's reader keeps them while the
+    sync is off).  Returns arrays ``t`` (s), ``ref`` (n, 4 rad), ``meas``
     (n, 4 rad, what was replayed, before faults), ``phase``, ``omega`` (Hz), ``f_hat``
     (the adapted frequency, Hz; NaN before the first), ``state``
     (index into ``cocpg_core.sync.STATES``), and ``events`` (rows: time, phase error,
@@ -98,9 +100,16 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     for i in range(n):
         t = i / rate_hz
         true = replay.angles(t)
+        pending = None
         if sync and t >= sync_from and not started:
             ps.start()
             started = True
+            # The measurements of the last sync.backlog s, taken at once when enabling (as
+            # the node does: its reader kept them while the sync was off).
+            for j in range(max(i - int(round(config.backlog * rate_hz)), 0), i, every):
+                past = replay.angles(j / rate_hz)
+                pending = merge(pending, ps.sample(j / rate_hz, float(past[joint]), t,
+                                                   history, float(past[1 - joint])))
         if started and i % every == 0:
             value, stamp, skip = float(true[joint]), t + clock_shift, False
             for f in faults:
@@ -125,7 +134,7 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
             if not skip:
                 steer = ps.sample(stamp, value, t + clock_shift, _Shifted(history, clock_shift),
                                   other)
-            steer = ps.check(t + clock_shift, ref.omega) or steer
+            steer = merge(pending, ps.check(t + clock_shift, ref.omega) or steer)
             if steer is not None:
                 if steer.shift:
                     ref.rephase(steer.shift)  # (the sync has shifted the history already)

@@ -17,7 +17,10 @@ sample back through a bounded queue that the executor moves into the
 :class:`~cocpg_core.sync.PhaseHistory` before it reads it: no lock between the two threads.
 A 10 Hz timer detects dropouts and publishes ``~/sync`` (std_msgs/Float64MultiArray, laid
 out as ``SYNC_FIELDS``); the diagnostics carry the same figures.  Disabling hands omega back
-to the ``omega`` parameter through the reference's ramp.
+to the ``omega`` parameter through the reference's ramp.  With ``sync.backlog`` (s, default 3)
+the subscription stays while the sync is off, untaken (no callback, no Python: the DDS
+reader keeps the last messages), and enabling starts from the measurements of the last
+``sync.backlog`` seconds, so that the wearer's last strides are known at once.
 """
 
 from collections import deque
@@ -38,7 +41,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 PREFIX = 'sync.'
 CHECK_PERIOD_S = 0.1  # dropout check and ~/sync publication
 POLL_PERIOD_S = 0.02  # the measurements that arrived are taken this often (s)
-READER_DEPTH = 1000  # measurements the subscription keeps between two takes (1 s at 1 kHz)
+READER_DEPTH = 4000  # measurements the subscription keeps (sync.backlog: 4 s at 1 kHz)
 READER_NAME = '_cocpg_sync_reader'  # the hidden node that holds the subscription
 # ~/sync data, in this order.  Unknown values (no estimate yet) are -1 (frequency) or 0.
 SYNC_FIELDS = ('omega_hz', 'frequency_estimate_hz', 'phase_error', 'event_stamp_s', 'state')
@@ -84,8 +87,9 @@ class SyncWiring:
         self.joint = cfg['joint']
         self.ps.event_phase = self._event_phase()
         self._sub = None
-        self._reader = None  # the hidden node of the subscription (made at the first enable)
-        self._poll = None  # the timer that takes the measurements
+        self._reader = None  # the hidden node of the subscription (made when first needed)
+        self._poll = None  # the timer that takes the measurements (while enabled)
+        self._drop_before = None  # s: at the first take after enabling, older stamps go
         self._malformed = 0  # measurements that could not be read
         self._index = None  # (names, index of the driving hip, of the other hip or None)
         self._qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -108,20 +112,35 @@ class SyncWiring:
             self._index = None
             if self.enabled:
                 self.ps.start()
+        backlog = cfg['config'].backlog
         if cfg['enabled'] and not self.enabled:
             self.enabled = True
             self.ps.start()
-            self._subscribe()
+            self._listen()
+            # What the reader kept while the sync was off: the last sync.backlog s of it.
+            self._drop_before = self._now() - backlog
+            self._poll = self.node.create_timer(POLL_PERIOD_S, self._take_measurements)
             self.node.get_logger().info(f'sync on: following {self.joint} on '
                                         f'{self._sub.topic_name}')
         elif not cfg['enabled'] and self.enabled:
             self.enabled = False
-            self._unsubscribe()
+            self.node.destroy_timer(self._poll)
+            self._poll = None
+            if not backlog:
+                self._unlisten()
             self.ps.stop()
             self._commands.post(self._ref.release_omega)
             self.node.get_logger().info('sync off: omega returns to its parameter')
+        elif not self.enabled and bool(backlog) != (self._sub is not None):
+            if backlog:
+                self._listen()  # keep the last measurements for the next enable
+            else:
+                self._unlisten()
 
-    def _subscribe(self) -> None:
+    def _listen(self) -> None:
+        """Subscribe to the measurements, if not subscribed (nothing takes them yet)."""
+        if self._sub is not None:
+            return
         # The topic as the node resolves it (its remappings, node-specific ones included);
         # the reader takes no remappings of its own, so the name is not remapped twice.
         topic = self.node.resolve_topic_name(JOINT_TOPIC)
@@ -130,22 +149,25 @@ class SyncWiring:
                 READER_NAME, namespace=self.node.get_namespace(), context=self.node.context,
                 use_global_arguments=False, enable_rosout=False,
                 start_parameter_services=False)
-        qos = QoSProfile(depth=READER_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        # Best effort: it matches a reliable or a best-effort DAQ, and costs the node about
+        # half of what a reliable reader did (no acknowledgements; 4-6 against 10 points of
+        # a core at 1 kHz, docs/BENCHMARKS.md); the estimator takes a lost sample in its stride.
+        qos = QoSProfile(depth=READER_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT)
         self._sub = self._reader.create_subscription(JointState, topic, _never_called, qos,
                                                      raw=True)
-        self._poll = self.node.create_timer(POLL_PERIOD_S, self._take_measurements)
 
-    def _unsubscribe(self) -> None:
-        self.node.destroy_timer(self._poll)
-        self._poll = None
-        self._reader.destroy_subscription(self._sub)
-        self._sub = None
+    def _unlisten(self) -> None:
+        if self._sub is not None:
+            self._reader.destroy_subscription(self._sub)
+            self._sub = None
 
     def close(self) -> None:
         """Destroy the reader node (the node's destroy_node)."""
-        if self.enabled:
-            self.enabled = False
-            self._unsubscribe()
+        if self._poll is not None:
+            self.node.destroy_timer(self._poll)
+            self._poll = None
+        self.enabled = False
+        self._unlisten()
         if self._reader is not None:
             self._reader.destroy_node()
             self._reader = None
@@ -201,6 +223,7 @@ class SyncWiring:
             return
         now = self._now()
         take = sub.handle.take_message
+        drop, self._drop_before = self._drop_before, None
         while True:
             got = take(JointState, True)
             if got is None:
@@ -213,6 +236,8 @@ class SyncWiring:
                     self.node.get_logger().warning(f'sync: a measurement on '
                                                    f'{sub.topic_name} could not be read: {e}')
                 stamp, value, other = math.nan, math.nan, None
+            if drop is not None and stamp < drop:
+                continue  # kept while the sync was off, older than sync.backlog
             self._on_measurement(stamp, value, other, now)
 
     def _on_measurement(self, stamp: float, value: float, other, now: float) -> None:

@@ -60,6 +60,7 @@ cocpg:
     sync.acquire_slowdown: 0.1     # until the first lock: largest slowdown to wait for the wearer
     sync.event_gate: 0.15          # strides: an event farther from the phase estimate is an outlier
     sync.rephase_above: 0.1        # strides: until the first lock, a larger error is cross-faded out at once
+    sync.backlog: 3.0              # s of measurements kept while off, that enabling starts from (0: none)
 
     # Output map (docs/MODEL.md, "The harmonic output map"; docs/NODE.md).  harmonic: each
     # joint a Fourier series [c0, a1, b1, ..., aK, bK] (deg) of its leg oscillator's phase,

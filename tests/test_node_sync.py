@@ -109,16 +109,22 @@ def test_sync_parameters_reject_bad_values_with_a_reason(bench):
 
 def test_enabling_sync_live_locks_within_3_strides(bench):
     probe = bench['probe']
+    time.sleep(3.5)  # the DAQ walks for sync.backlog (3 s) with the sync off
     t_mono = time.monotonic() - 1.0
     t_on = time.time()
     assert probe.set_params(bench['client'], **{'sync.enabled': True})[0].successful
-    # From any phase at enabling the sync cross-fades the gait to the wearer's phase at the
-    # first hip maximum (sync.rephase_above), then holds it: seen 2-4 strides on real nodes
-    # (load 3), counted from the first hip maximum after enabling; the fade itself takes
-    # transition_time (1 s, about a stride).  Bound: 5.
+    # The sync starts from the measurements of the last 3 s (sync.backlog), kept while it
+    # was off: its first gait event is older than the enabling.
+    probe.wait_for(lambda: any(m[3] > 0.0 for _, m in probe.snapshot(bench['rec']['sync'])),
+                   3.0, 'a gait event on ~/sync')
+    first = next(m[3] for _, m in probe.snapshot(bench['rec']['sync']) if m[3] > 0.0)
+    assert first < t_on, (first, t_on)
+    # So the gait cross-fades to the wearer's phase at once (sync.rephase_above), then holds
+    # it: seen 1-2 strides offline from the first hip maximum after enabling (3-5 without
+    # the backlog); the fade itself takes transition_time (1 s, about a stride).
     time.sleep(8.0)
     lock, errs = _lock_after(bench, t_on, t_mono)
-    assert lock is not None and lock <= 5, np.round(100 * errs)
+    assert lock is not None and lock <= 3, np.round(100 * errs)
     assert _last_sync(bench)[4] == LOCKED, {k: v for k, v in _last_diag(bench)[2].items()
                                             if k.startswith('sync')}
     f_hat = _last_sync(bench)[1]

@@ -403,6 +403,20 @@ def test_the_phase_history_is_read_across_a_re_anchor_of_the_time_base():
     assert h.at(9.0) is None and h.at(12.5) is None
 
 
+@pytest.mark.parametrize('condition', ['speed 0.8', 'speed 1.0', 'speed 1.2', 'ramp 0.8->1.2'])
+def test_with_the_backlog_enabling_at_a_wrong_omega_locks_within_3_strides(rec, condition):
+    # sync.backlog (3 s): the measurements from before enabling are taken at once, so the
+    # first hip maximum and the first period are known when the sync starts (seen 1-2
+    # strides; 3-7 without it, the test below).
+    cond = CONDITIONS[condition]
+    t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
+    out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), 18.0, start_phase=0.37)
+    assert res['strides_to_lock'] is not None and res['strides_to_lock'] <= 3, res
+    assert res['omega_reached_max_ratio'] <= 1.11, res  # seen 1.07-1.10 of the cadence
+    assert res['limit_events_steady'] == 0, res
+    _assert_within_limits(out)
+
+
 @pytest.mark.parametrize('speed', [0.8, 1.2])
 def test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estimate(rec, speed):
     # The user's omega (0.9 Hz) is 27 % above the wearer's cadence at 0.8 and 16 % below it
@@ -410,9 +424,11 @@ def test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estima
     # that guess; the cadence then measured allows one more re-phase, and meanwhile the
     # generator runs at the estimate: never more than 10 % below or above it (it used to
     # wait at half speed, sync.acquire_slowdown 0.5).
+    # No backlog (sync.backlog 0, or a DAQ started after enabling): the events come live.
     cond = CONDITIONS[f'speed {speed}']
     t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
-    out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), 18.0, start_phase=0.37)
+    out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), 18.0, start_phase=0.37,
+                             config=SyncConfig(backlog=0.0))
     m = (out['t'] > SYNC_FROM) & np.isfinite(out['f_hat'])
     ratio = out['omega'][m] / out['f_hat'][m]
     # From the user's omega the generator slews to the first estimate (sync.max_omega_rate);
