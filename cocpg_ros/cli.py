@@ -230,6 +230,10 @@ def _parser() -> argparse.ArgumentParser:
     evl.add_argument('--params-file', metavar='FILE', help='evaluate the COCPG of this params '
                      'file instead of the recorded reference')
     evl.add_argument('--no-baseline', action='store_true', help='skip the Rayleigh baseline')
+    evl.add_argument('--skip', type=float, default=0.0, metavar='S',
+                     help="leave the recorded reference's first S seconds out of its errors "
+                     '(e.g. its blend-in from standing, transition_time); the lock figures '
+                     'keep them (default 0)')
     evl.add_argument('--json', metavar='OUT.json', help='also write the numbers as JSON')
     evl.add_argument('--plot', metavar='OUT.png', help='also write the figure (phase plane, '
                      "trajectories, error: the paper's Figures 11-13)")
@@ -271,7 +275,8 @@ def _evaluate(args) -> int:
             raise UsageError(f'{out}: its folder does not exist')
     try:
         result = evaluation.run_evaluate(args.bag, args.reference, args.measured,
-                                         args.params_file, not args.no_baseline)
+                                         args.params_file, not args.no_baseline,
+                                         skip_s=args.skip)
     except (GaitDataError, ParamsFileError, ValueError) as e:
         raise UsageError(str(e)) from None
     print(evaluation.format_table(result))

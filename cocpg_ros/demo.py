@@ -97,6 +97,13 @@ def fit_wearer(out) -> str:
     return params
 
 
+def _transition_time() -> float:
+    """Return the shipped config's transition_time (s): the reference's blend-in."""
+    import yaml
+    with open(CONFIG, encoding='utf-8') as f:
+        return float(yaml.safe_load(f)['cocpg']['ros__parameters']['transition_time'])
+
+
 def run_bench(out, params, duration) -> str:
     """Run replay, generator and recorder; stop them as Ctrl-C does; return the bag."""
     bag = os.path.join(out, 'bag')
@@ -161,9 +168,14 @@ def main(argv=None) -> int:
     except RuntimeError as e:
         progress(str(e))
         return 1
-    progress('3/4 evaluate: cocpg evaluate of the recorded reference against the replay')
+    # The reference starts standing and blends into the gait over transition_time: left out
+    # of its errors (a stride with the blend in it is the blend, not the tracking), so that
+    # the figures do not depend on whether the recorder caught the node's first samples.
+    blend = _transition_time()
+    progress('3/4 evaluate: cocpg evaluate of the recorded reference against the replay '
+             f'(--skip {blend:g}: its blend-in from standing)')
     try:
-        result = evaluation.run_evaluate(bag, baseline=False, progress=progress)
+        result = evaluation.run_evaluate(bag, baseline=False, progress=progress, skip_s=blend)
     except ValueError as e:
         progress(f'too little recorded to evaluate ({e}); run longer (--duration)')
         return 1
@@ -179,7 +191,7 @@ def main(argv=None) -> int:
     print(f'\nwrote {params} (cocpg fit), {bag} (rosbag2 MCAP), {png} and '
           f'{os.path.join(args.out, "evaluation.png")}; logs in {args.out}/*.log '
           f'({time.monotonic() - t_start:.0f} s)')
-    print(f'the same report: cocpg evaluate {bag} --no-baseline')
+    print(f'the same report: cocpg evaluate {bag} --no-baseline --skip {blend:g}')
     return 0
 
 

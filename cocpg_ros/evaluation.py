@@ -11,6 +11,7 @@ ROS params file.
 
 import datetime
 import json
+import math
 import os
 import sys
 from typing import Dict, Optional, Tuple
@@ -55,7 +56,7 @@ def _model_stream(model: FitResult, t, meas):
 def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
                  measured_topic: str = MEASURED_TOPIC, params_file: Optional[str] = None,
                  baseline: bool = True, progress=_progress,
-                 harmonic: bool = True) -> Dict[str, object]:
+                 harmonic: bool = True, skip_s: float = 0.0) -> Dict[str, object]:
     """
     Evaluate the streams of ``bag``; return ``{'models': {name: result}, ...}``.
 
@@ -64,8 +65,12 @@ def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
     file's) and ``ROCPG`` (with ``baseline``).
 
     Each model's result is :func:`cocpg_core.evaluate.evaluate` of it against the measured
-    stream, plus ``source`` (how the stream was obtained) and its parameters.
+    stream, plus ``source`` (how the stream was obtained) and its parameters.  ``skip_s``:
+    the errors of a recorded reference leave out its first ``skip_s`` seconds (e.g. its
+    blend-in from standing); its lock figures and plots keep them.
     """
+    if not (isinstance(skip_s, (int, float)) and math.isfinite(skip_s) and skip_s >= 0.0):
+        raise ValueError(f'--skip must be a finite number of seconds >= 0, got {skip_s!r}')
     t, meas = read_measured(bag, measured_topic)
     out = {'bag': os.path.normpath(bag), 'measured_topic': measured_topic,
            'measured_samples': int(len(t)), 'measured_duration_s': float(t[-1] - t[0]),
@@ -109,7 +114,14 @@ def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
         streams['ROCPG'] = (t, _model_stream(ray, t, meas),
                             f'Rayleigh oscillator fitted to {measured_topic}', params)
     for name, (tr, angles, source, params) in streams.items():
-        res = ev.evaluate(tr, angles, t, meas)
+        keep = slice(None)
+        if skip_s and source.startswith('recorded'):
+            keep = np.asarray(tr) >= tr[0] + skip_s
+            if keep.sum() < 2:
+                raise ValueError(f'--skip {skip_s:g} s leaves nothing of {reference_topic} '
+                                 f'({tr[-1] - tr[0]:.1f} s recorded)')
+        res = ev.evaluate(np.asarray(tr)[keep], np.asarray(angles)[keep], t, meas)
+        res['skip_s'] = float(skip_s) if source.startswith('recorded') else 0.0
         res['source'] = source
         res['parameters'] = params
         if source.startswith('recorded'):  # a live run: how it locked onto the wearer
@@ -134,7 +146,10 @@ def format_table(result) -> str:
     lines = [f"{result['bag']}: measured {result['measured_topic']} "
              f"({result['measured_samples']} samples, {result['measured_duration_s']:.1f} s)"]
     for name, res in result['models'].items():
-        lines.append(f'  {name}: {res["source"]}')
+        skip = res.get('skip_s') or 0.0
+        lines.append(f'  {name}: {res["source"]}' + (
+            f' (errors from {skip:g} s after its start: the first {skip:g} s left out)'
+            if skip else ''))
     sources = [res['source'] for res in result['models'].values()]
     if any(s.startswith('recorded') for s in sources) and any('fitted' in s for s in sources):
         lines.append('  (the recorded reference is what the node ran with its parameters; the '

@@ -138,3 +138,25 @@ def test_results_md_holds_the_output_of_reproduce_unchanged():
     with open(os.path.join(RESULTS_DIR, 'results.md'), encoding='utf-8') as f:
         generated = f.read().split('\n', 1)[1]
     assert block.strip() == generated.strip()
+
+
+def test_evaluate_skip_leaves_the_blend_in_of_a_recorded_reference_out_of_its_errors(tmp_path):
+    t = np.arange(0.0, 20.0, 0.005)
+    meas = synthetic_gait(t)
+    ref = synthetic_gait(t)
+    ref[t < 1.5] *= (t[t < 1.5] / 1.5)[:, None]  # a blend-in from standing (zero) over 1.5 s
+    bag = tmp_path / 'run'
+    write_bag(GaitRecording(t=t + 100.0, angles=meas, contacts=None, source='test'), str(bag),
+              extra=[('/cocpg/reference', GaitRecording(t=t + 100.0, angles=ref, contacts=None,
+                                                        source='test'))])
+    rms = {}
+    for skip in ('0', '1.5'):
+        out = tmp_path / f'e{skip}.json'
+        r = cocpg('evaluate', str(bag), '--no-baseline', '--skip', skip, '--json', str(out))
+        assert r.returncode == 0, r.stderr
+        with open(out, encoding='utf-8') as f:
+            rms[skip] = json.load(f)['models']['COCPG']['per_stride']['rms']
+    assert 'the first 1.5 s left out' in r.stdout
+    assert max(rms['1.5'].values()) < 0.5 < max(rms['0'].values()), rms
+    r = cocpg('evaluate', str(bag), '--no-baseline', '--skip', '-1')
+    assert r.returncode != 0 and '--skip must be' in r.stderr and 'Traceback' not in r.stderr
