@@ -1,8 +1,9 @@
 """
 How late this machine wakes a thread sleeping to 1 ms deadlines, and what a wake-up costs.
 
-The floor under the node's tick lateness and CPU (docs/BENCHMARKS.md).  The node's sample thread sleeps with ``clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME)`` to
-each sample's stamp, timer slack 1 ns (cocpg_ros/fixed_rate.py).  This does the same with
+The floor under the node's tick lateness and CPU (docs/BENCHMARKS.md).  The node's
+sample thread sleeps with ``clock_nanosleep(CLOCK_REALTIME, TIMER_ABSTIME)`` to each
+sample's stamp, timer slack 1 ns (cocpg_ros/fixed_rate.py).  This does the same with
 nothing else to do, in Python through ctypes (as the node) and, where a C compiler is found
 (``cc``), in C, and prints the lateness percentiles (us) and the CPU a second of wake-ups
 costs (% of one core).  Repeats alternate the two.

@@ -203,6 +203,12 @@ class PhaseHistory:
         for i in range(n):
             ph[i] = (ph[i] + delta) % 1.0
 
+    def oldest(self) -> Optional[float]:
+        """Return the stamp (s) of the oldest sample held, or None."""
+        if not self.count:
+            return None
+        return self.stamps[self.count % self.n if self.count > self.n else 0]
+
     def latest(self) -> Optional[Tuple[float, float, float]]:
         """Return ``(stamp, phase, omega)`` of the last sample, or None."""
         if not self.count:
@@ -507,6 +513,7 @@ class PhaseSync:
         self.state, self.reason = 'acquiring', ''
         self._last_stamp = self._last_good_rx = None
         self._got_sample = False
+        self.last_event, self.phase_error = None, None  # (of an earlier enable)
 
     def stop(self) -> None:
         """Stop: the node hands omega back to its parameter."""
@@ -647,6 +654,13 @@ class PhaseSync:
                 self.counters['dropouts'] += 1
             steer = self._fault(f'measurement gap of {now - self._last_good_rx:.2f} s',
                                 omega_now)
+        elif last is not None and stamp - last > c.timeout:
+            # A gap in the stamps that arrived without one in their arrival (a backlog taken
+            # at once, a burst lost on the way): the events must not join across it.
+            if self.state != 'free':
+                self.counters['dropouts'] += 1
+            steer = self._fault(f'measurement stamps jump forward by {stamp - last:.2f} s',
+                                omega_now)
         self._last_good_rx = now
         self._got_sample = True
         events = [(t, (0, k)) for t, k in self.detectors[0].feed(stamp, value)]
@@ -715,6 +729,9 @@ class PhaseSync:
                 return None  # an outlier, unless three in a row agree (a new speed)
             self._periods.clear()
             self.f_hat = None
+            if not self._acquired:
+                # A re-phase made on the cadence now dropped was made on a guess too.
+                self._rephased_on_guess = self._rephased_on_guess or self._rephased
         self._odd.clear()
         self._periods.append((t, period))
         span = PERIOD_STRIDES / (self.f_med or f_meas)

@@ -95,18 +95,23 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     out['ref'], out['meas'] = np.zeros((n, 4)), np.zeros((n, 4))
     events: List[Tuple[float, float, float]] = []
     started = False
+    pending = None  # the backlog's steering, applied with the next measurement
     clock_shift = 0.0
     frozen_value = None
     for i in range(n):
         t = i / rate_hz
         true = replay.angles(t)
-        pending = None
         if sync and t >= sync_from and not started:
             ps.start()
             started = True
             # The measurements of the last sync.backlog s, taken at once when enabling (as
-            # the node does: its reader kept them while the sync was off).
+            # the node does: its reader kept them while the sync was off); a dropout in
+            # them is a hole in the stamps.
+            ps.map_offset = map_offset(ref, ps.event_phase)
             for j in range(max(i - int(round(config.backlog * rate_hz)), 0), i, every):
+                if any(f.kind == 'dropout' and f.start <= j / rate_hz < f.start + f.duration
+                       for f in faults):
+                    continue
                 past = replay.angles(j / rate_hz)
                 pending = merge(pending, ps.sample(j / rate_hz, float(past[joint]), t,
                                                    history, float(past[1 - joint])))
@@ -135,6 +140,7 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
                 steer = ps.sample(stamp, value, t + clock_shift, _Shifted(history, clock_shift),
                                   other)
             steer = merge(pending, ps.check(t + clock_shift, ref.omega) or steer)
+            pending = None
             if steer is not None:
                 if steer.shift:
                     ref.rephase(steer.shift)  # (the sync has shifted the history already)

@@ -224,6 +224,12 @@ class SyncWiring:
         now = self._now()
         take = sub.handle.take_message
         drop, self._drop_before = self._drop_before, None
+        if drop is not None:
+            # Nor older than the generator's phase history holds (a first take late after
+            # enabling, or a generator that was not publishing then): 0.1 s of margin.
+            self._take_history()
+            oldest = self.history.oldest()
+            drop = max(drop, oldest + 0.1) if oldest is not None else math.inf
         while True:
             got = take(JointState, True)
             if got is None:

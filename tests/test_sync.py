@@ -407,14 +407,32 @@ def test_the_phase_history_is_read_across_a_re_anchor_of_the_time_base():
 def test_with_the_backlog_enabling_at_a_wrong_omega_locks_within_3_strides(rec, condition):
     # sync.backlog (3 s): the measurements from before enabling are taken at once, so the
     # first hip maximum and the first period are known when the sync starts (seen 1-2
-    # strides; 3-7 without it, the test below).
+    # strides; 4-7 without it, the test below).
     cond = CONDITIONS[condition]
     t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
-    out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), 18.0, start_phase=0.37)
+    # The ramp runs 10-20 s: the steady state, whose mean place of heel strike the lock is
+    # judged against, must reach past it (as in benchmarks/bench_sync.py: 32 s).
+    duration = 32.0 if 'ramp' in cond else 18.0
+    out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), duration, start_phase=0.37)
     assert res['strides_to_lock'] is not None and res['strides_to_lock'] <= 3, res
     assert res['omega_reached_max_ratio'] <= 1.11, res  # seen 1.07-1.10 of the cadence
     assert res['limit_events_steady'] == 0, res
     _assert_within_limits(out)
+
+
+def test_a_hole_in_the_backlog_is_a_dropout_not_a_false_stride(rec):
+    # The DAQ paused for 0.4 s a second before enabling: the backlog taken at once has a
+    # hole in its stamps (not in their arrival).  Joined across it, the hip's half-cycles
+    # gave periods of 0.7 s for a 1.1 s stride and wrong re-phases; as a dropout the events
+    # start afresh after it, and a re-phase made on a cadence that is then dropped (the
+    # first guess from the 1.6 s before the hole) may be made again.
+    cond = CONDITIONS['speed 1.0']
+    t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
+    hole = [Fault('dropout', SYNC_FROM - 1.4, 0.4)]
+    out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), 18.0, start_phase=0.37,
+                             faults=hole)
+    assert res['strides_to_lock'] is not None and res['strides_to_lock'] <= 3, res
+    assert res['heel_phase_rms_pct'] <= 2.0, res
 
 
 @pytest.mark.parametrize('speed', [0.8, 1.2])
