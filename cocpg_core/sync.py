@@ -60,7 +60,8 @@ from .params import ParamSpec, SPECS
 # again only beyond twice this (a hysteresis, so that the state does not flip).
 LOCK_TOLERANCE = 0.05
 LEAD_S = 0.5     # s: an event may be this much newer than the generator's last sample
-STARTUP_S = 1.0  # s: the first sample after enabling may take this long (discovery)
+STARTUP_S = 3.0  # s: the first sample after enabling may take this long (DDS discovery of
+#                 two processes started together: 0.1-2.7 s measured here)
 HISTORY_SECONDS = 4.0  # generator phase kept for looking up phase_gen(t_k)
 STATES = ('off', 'acquiring', 'tracking', 'locked', 'free')
 
