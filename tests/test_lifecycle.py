@@ -133,8 +133,16 @@ def test_measured_start_refuses_to_activate_without_a_measurement_then_starts_th
                        'the ERROR naming the missing measurement')
         daq = start_node(module='cocpg_ros.daq_node')
         probe.wait_for(lambda: len(probe.snapshot(meas)) > 1000, 30.0, 'the replay')
-        t_on = time.monotonic()
-        assert change(probe, Transition.TRANSITION_ACTIVATE)[0]
+        # The probe has the replay; the node may discover the DAQ later (DDS discovery of two
+        # processes: 0.1-2.7 s here) and refuses until it has a measurement: ask again, as
+        # an operator would.
+        for _ in range(10):
+            t_on = time.monotonic()
+            if change(probe, Transition.TRANSITION_ACTIVATE)[0]:
+                break
+            time.sleep(0.5)
+        else:
+            raise AssertionError('activation refused for 5 s with the replay running')
         time.sleep(2.0)
         assert change(probe, Transition.TRANSITION_DEACTIVATE)[0]
         time.sleep(0.5)
