@@ -649,8 +649,10 @@ class PhaseSync:
         else:
             self._last_value, self._same_since = value, stamp
         steer = None
-        if self._last_good_rx is not None and now - self._last_good_rx > c.timeout:
-            # Data again after a gap the periodic check may not have seen yet.
+        if (self._got_sample and self._last_good_rx is not None
+                and now - self._last_good_rx > c.timeout):
+            # Data again after a gap the periodic check may not have seen yet (before the
+            # first sample, the wait is the start-up's: check() allows STARTUP_S for it).
             if self.state != 'free':
                 self.counters['dropouts'] += 1
             steer = self._fault(f'measurement gap of {now - self._last_good_rx:.2f} s',

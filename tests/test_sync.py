@@ -5,7 +5,7 @@ import os
 
 from cocpg_core.params import CocpgParams
 from cocpg_core.reference import DEFAULT_LIMITS, Reference
-from cocpg_core.sync import HipEvents, KINDS, STATES, SyncConfig, wrap
+from cocpg_core.sync import HipEvents, KINDS, PhaseSync, STATES, SyncConfig, wrap
 from cocpg_core.sync_sim import (add_noise, CONDITIONS, cycle_stream, degrade, evaluate,
                                  Fault, flatten_maxima, heel_strikes, hip_peaks, phase_errors,
                                  read_fda_children, Replay, rp_speed, run_times, simulate,
@@ -418,6 +418,21 @@ def test_with_the_backlog_enabling_at_a_wrong_omega_locks_within_3_strides(rec, 
     assert res['omega_reached_max_ratio'] <= 1.11, res  # seen 1.07-1.10 of the cadence
     assert res['limit_events_steady'] == 0, res
     _assert_within_limits(out)
+
+
+def test_a_first_sample_within_the_start_up_allowance_is_no_dropout():
+    # DDS discovery may take 0.1-2.7 s after enabling: a first sample 2 s in is the start,
+    # not a gap; none within 3 s (STARTUP_S) is a dropout.
+    for first, free in ((2.0, False), (3.5, True)):
+        ps = PhaseSync(SyncConfig())
+        ps.start()
+        t = 0.0
+        while t < first:
+            ps.check(t, 1.0)  # the node's 10 Hz check
+            t += 0.1
+        ps.measure(first, 0.1, first, 1.0)
+        assert (ps.state == 'free') == free, (first, ps.state, ps.reason)
+        assert ps.counters['dropouts'] == int(free), (first, ps.counters)
 
 
 def test_a_hole_in_the_backlog_is_a_dropout_not_a_false_stride(rec):
