@@ -8,7 +8,8 @@ taken in batches, every ``POLL_PERIOD_S``, not one callback each: at 1 kHz a cal
 message cost the node more than half a core (the executor's wake-up and dispatch and rclpy's
 conversion of each message, docs/BENCHMARKS.md "The sync's cost"), for an estimator that
 works on the measurements' own stamps and so loses nothing by reading them 20 ms later.  The
-subscription belongs to a hidden helper node (``_cocpg_sync_reader``, never spun, the same
+subscription belongs to a hidden helper node (``_<node name>_sync_reader``, for the default
+name ``_cocpg_sync_reader``; never spun, the same
 participant) so that no executor wakes for each message; the timer takes whatever arrived
 (serialized; :class:`~cocpg_ros.packed.JointStateReader` reads stamp and positions).  A gait
 event's steering goes to the reference as a command the sample thread
@@ -42,7 +43,9 @@ PREFIX = 'sync.'
 CHECK_PERIOD_S = 0.1  # dropout check and ~/sync publication
 POLL_PERIOD_S = 0.02  # the measurements that arrived are taken this often (s)
 READER_DEPTH = 4000  # measurements the subscription keeps (sync.backlog: 4 s at 1 kHz)
-READER_NAME = '_cocpg_sync_reader'  # the hidden node that holds the subscription
+# The hidden node that holds the subscription: named after its node, so that two generator
+# nodes in one namespace do not make two nodes of one name ('_cocpg_sync_reader' for 'cocpg').
+READER_NAME = '_{}_sync_reader'
 # ~/sync data, in this order.  Unknown values (no estimate yet) are -1 (frequency) or 0.
 SYNC_FIELDS = ('omega_hz', 'frequency_estimate_hz', 'phase_error', 'event_stamp_s', 'state')
 
@@ -146,7 +149,8 @@ class SyncWiring:
         topic = self.node.resolve_topic_name(JOINT_TOPIC)
         if self._reader is None:
             self._reader = rclpy.create_node(
-                READER_NAME, namespace=self.node.get_namespace(), context=self.node.context,
+                READER_NAME.format(self.node.get_name()), namespace=self.node.get_namespace(),
+                context=self.node.context,
                 use_global_arguments=False, enable_rosout=False,
                 start_parameter_services=False)
         # Best effort: it matches a reliable or a best-effort DAQ, and costs the node about
@@ -285,10 +289,12 @@ class SyncWiring:
         steer = self.ps.check(self._now(), self._ref.omega)
         if steer is not None:
             self._steer(steer)
+        # Logged once a fault (its reason), not again as the omega in its text moves.
         warning = self.warning()
-        if warning and warning != self._warned:
+        key = self.ps.reason if warning else ''
+        if warning and key != self._warned:
             self.node.get_logger().warning(warning)
-        self._warned = warning
+        self._warned = key
         self._publish()
 
     # -- reporting -----------------------------------------------------------------------

@@ -314,3 +314,27 @@ def test_the_stream_stayed_on_its_grid_through_the_commands(running):
     time.sleep(1.0)
     _assert_on_the_grid(list(listener.stamps), 1.0)
     assert node._sampler.errors == 0
+
+
+def test_two_generators_in_one_namespace_get_a_sync_reader_each():
+    # The sync's hidden reader (kept for sync.backlog while the sync is off) is named after
+    # its node: two generators side by side do not make two nodes of one name.
+    ctx = Context()
+    rclpy.init(context=ctx)
+    nodes = []
+    try:
+        nodes.append(CocpgNode(context=ctx))
+        nodes.append(CocpgNode(context=ctx, cli_args=['--ros-args', '-r', '__node:=cocpg_b']))
+        assert [n.get_name() for n in nodes] == ['cocpg', 'cocpg_b']
+        t_end = time.monotonic() + 5.0
+        while time.monotonic() < t_end:
+            names = sorted(n for n, _ in nodes[0].get_node_names_and_namespaces())
+            if '_cocpg_b_sync_reader' in names:
+                break
+            time.sleep(0.05)
+        assert names.count('_cocpg_sync_reader') == 1, names
+        assert names.count('_cocpg_b_sync_reader') == 1, names
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.shutdown(context=ctx)
