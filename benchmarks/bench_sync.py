@@ -39,6 +39,7 @@ first run of ``--png-condition``.
 """
 
 import argparse
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -285,6 +286,22 @@ def run_node(rec, cond, bag, speed, duration, params, code):
             'load': os.getloadavg()[0], 'launch_s': t0 - t_launch}
 
 
+def sync_overrides(ros_parameters: dict, config_class) -> dict:
+    """
+    Return the ``sync.*`` values of a params file's ``ros__parameters`` that ``config_class``
+    (the simulator's SyncConfig) takes, as the node takes them: written flat
+    (``sync.phase_gain: 0.6``) or nested (``sync: {phase_gain: 0.6}``).
+    """
+    rp = ros_parameters
+    nested = rp.get('sync') if isinstance(rp.get('sync'), dict) else {}
+    out = {}
+    for f in dataclasses.fields(config_class):
+        v = rp.get('sync.' + f.name, nested.get(f.name))
+        if v is not None:
+            out[f.name] = v if isinstance(v, bool) else float(v)
+    return out
+
+
 def run_offline(cond, duration, params_file, code, output_map='harmonic'):
     """Run the same through cocpg_core/sync_sim.py (no ROS), from ``--code`` if given."""
     sim = other_simulator(code) if code else M
@@ -301,9 +318,9 @@ def run_offline(cond, duration, params_file, code, output_map='harmonic'):
         import yaml
         with open(params_file) as f:
             rp = yaml.safe_load(f)['cocpg']['ros__parameters']
-        off = rp.get('sync.phase_offset', rp.get('sync', {}).get('phase_offset'))
-        if off is not None:
-            kw['config'] = sim.SyncConfig(phase_offset=float(off))
+        sync_kw = sync_overrides(rp, sim.SyncConfig)
+        if sync_kw:
+            kw['config'] = sim.SyncConfig(**sync_kw)
         if not code:  # the fitted output map too (another checkout: its own default)
             from cocpg_ros.params_file import load_map_config
             kw['output_map'] = load_map_config(params_file)

@@ -472,3 +472,20 @@ def test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estima
     assert ratio.min() >= 0.90 - 1e-9 and ratio.max() <= 1.10 + 1e-9, (ratio.min(),
                                                                        ratio.max())
     assert res['strides_to_lock'] is not None and res['strides_to_lock'] <= 5, res  # seen 4-5
+
+
+def test_bench_sync_offline_takes_every_sync_parameter_of_a_params_file():
+    # benchmarks/bench_sync.py --offline --params FILE: the sync.* values of the file reach
+    # the simulator (flat or nested, as the node reads them), not only sync.phase_offset.
+    import sys
+    sys.path.insert(0, os.path.join(ROOT, 'benchmarks'))
+    try:
+        import bench_sync
+    finally:
+        sys.path.pop(0)
+    rp = {'omega': 1.0, 'sync.phase_gain': 0.6, 'sync.both_hips': False,
+          'sync': {'hysteresis': 3, 'phase_gain': 0.1}}
+    kw = bench_sync.sync_overrides(rp, SyncConfig)
+    assert kw == {'phase_gain': 0.6, 'both_hips': False, 'hysteresis': 3.0}
+    assert SyncConfig(**kw).phase_gain == 0.6
+    assert bench_sync.sync_overrides({'omega': 1.0}, SyncConfig) == {}
