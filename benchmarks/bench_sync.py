@@ -288,9 +288,11 @@ def run_node(rec, cond, bag, speed, duration, params, code):
 
 def sync_overrides(ros_parameters: dict, config_class) -> dict:
     """
-    Return the ``sync.*`` values of a params file's ``ros__parameters`` that ``config_class``
-    (the simulator's SyncConfig) takes, as the node takes them: written flat
-    (``sync.phase_gain: 0.6``) or nested (``sync: {phase_gain: 0.6}``).
+    Return the ``sync.*`` values of a params file that the simulator's SyncConfig takes.
+
+    ``ros_parameters``: the file's ``ros__parameters``; ``config_class``: the SyncConfig.
+    As the node takes them: written flat (``sync.phase_gain: 0.6``) or nested (``sync:
+    {phase_gain: 0.6}``).
     """
     rp = ros_parameters
     nested = rp.get('sync') if isinstance(rp.get('sync'), dict) else {}
