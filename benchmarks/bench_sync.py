@@ -30,12 +30,16 @@ the sync never sees them):
 ``--code DIR`` runs the nodes (or, offline, the simulator) from another checkout, to compare
 with an earlier sync; ``--heldout N`` (offline) adds the first N boys of
 /work/shared/gait-data/fda-children played as 40 strides each with 5 % jitter and 1 deg noise.
-Medians over the repeats are printed as a Markdown table; ``--png`` writes the figure of the
-first run of ``--png-condition``.
+``--seeds K`` draws the jitter and noise conditions K times (seeds ``--seed`` to
+``--seed`` + K - 1), a run each, as one draw of a degraded walk is an anecdote.  Medians
+over the runs are printed as a Markdown table (strides to lock: every run's); ``--png``
+writes the figure of the first run of ``--png-condition``.
 
     export ROS_DOMAIN_ID=72 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
     PYTHONPATH=. .venv/bin/python benchmarks/bench_sync.py --repeats 1 --png docs/img/sync.png
     PYTHONPATH=. .venv/bin/python benchmarks/bench_sync.py --bag my_bag --speed 1.1 --offline
+    PYTHONPATH=. .venv/bin/python benchmarks/bench_sync.py --offline --seeds 10 \
+        --conditions 'jitter 5%,all at 1.2'
 """
 
 import argparse
@@ -448,11 +452,17 @@ def main():
                     'simulator) from, e.g. an earlier sync')
     ap.add_argument('--heldout', type=int, default=0)
     ap.add_argument('--seed', type=int, default=0, help='seed of jitter and noise')
+    ap.add_argument('--seeds', type=int, default=1,
+                    help='draw the jitter and noise conditions this many times (seeds '
+                         '--seed, --seed + 1, ...), a run each; default 1')
     ap.add_argument('--conditions', default=None, help='comma-separated subset of: '
                     + ', '.join(M.CONDITIONS).replace('%', '%%'))
     args = ap.parse_args()
     if not args.speed > 0.0:
         ap.error(f'--speed must be > 0, got {args.speed}')
+    for flag in ('repeats', 'seeds'):
+        if getattr(args, flag) < 1:
+            ap.error(f'--{flag} must be at least 1, got {getattr(args, flag)}')
     from cocpg_ros.gait_io import GaitDataError, read_bag
     try:
         recording = read_bag(args.bag)
@@ -470,10 +480,18 @@ def main():
     rows = []
     try:
         for name in names:
-            cond = Condition(name, recording, M.CONDITIONS[name], args.speed, args.seed)
+            # A condition drawn at random (jitter, noise) is drawn --seeds times: one draw
+            # of a degraded walk is an anecdote.
+            random = any(k in M.CONDITIONS[name] for k in ('jitter', 'noise'))
+            seeds = [args.seed + j for j in range(args.seeds if random else 1)]
             runs = []
-            for r in range(args.repeats):
-                say(f'{name}: run {r + 1} of {args.repeats} (load {os.getloadavg()[0]:.1f})')
+            plan = [(sd, r) for sd in seeds for r in range(args.repeats)]
+            for k, (sd, r) in enumerate(plan):
+                if r == 0:
+                    cond = Condition(name, recording, M.CONDITIONS[name], args.speed, sd)
+                say(f'{name}: run {k + 1} of {len(plan)}'
+                    + (f' (seed {sd})' if random else '')
+                    + f' (load {os.getloadavg()[0]:.1f})')
                 if args.offline:
                     run = run_offline(cond, args.duration, args.params, args.code,
                                       args.output_map)
@@ -484,7 +502,7 @@ def main():
                 say('  ' + ', '.join(f'{k} {v:.3g}' if isinstance(v, float) else f'{k} {v}'
                                      for k, v in res.items()))
                 runs.append(res)
-                if args.png and r == 0 and name == args.png_condition:
+                if args.png and k == 0 and name == args.png_condition:
                     plot(run, cond, args.duration, args.png,
                          f'Sync with the wearer: {name} ({os.path.basename(args.bag)}, '
                          f'{"offline" if args.offline else "daq_node -> cocpg_node"})')

@@ -69,7 +69,8 @@ def run_evaluate(bag: str, reference_topic: str = REFERENCE_TOPIC,
     the errors of a recorded reference leave out its first ``skip_s`` seconds (e.g. its
     blend-in from standing); its lock figures and plots keep them.
     """
-    if not (isinstance(skip_s, (int, float)) and math.isfinite(skip_s) and skip_s >= 0.0):
+    if isinstance(skip_s, bool) or not (isinstance(skip_s, (int, float))
+                                        and math.isfinite(skip_s) and skip_s >= 0.0):
         raise ValueError(f'--skip must be a finite number of seconds >= 0, got {skip_s!r}')
     t, meas = read_measured(bag, measured_topic)
     out = {'bag': os.path.normpath(bag), 'measured_topic': measured_topic,
