@@ -123,8 +123,14 @@ class OmegaSteer:
         self.max_rate = self.max_offset = 0.0
 
     def retarget(self, base, debt, omega_min, omega_max, max_rate, max_offset) -> None:
-        """Set the target; every argument is checked (ValueError names the bad one)."""
+        """
+        Set the target; every argument is checked (ValueError names the bad one).
+
+        ``debt`` None keeps the debt still to pay (a new base only).
+        """
         lo, hi = SPECS['omega'].low, SPECS['omega'].high
+        if debt is None:
+            debt = self.debt
         values = {'base': base, 'debt': debt, 'omega_min': omega_min, 'omega_max': omega_max,
                   'max_rate': max_rate, 'max_offset': max_offset}
         for name, v in values.items():

@@ -230,15 +230,16 @@ class Reference:
         if self.enabled:
             self._blend.add(new, self._transition_ticks)
 
-    def steer_omega(self, base: float, debt: float, omega_min: float, omega_max: float,
-                    max_rate: float, max_offset: float) -> None:
+    def steer_omega(self, base: float, debt: Optional[float], omega_min: float,
+                    omega_max: float, max_rate: float, max_offset: float) -> None:
         """
         Let the sync steer omega (Hz) from now on, instead of the ``omega`` parameter.
 
         omega moves towards ``base`` plus a temporary offset that adds ``debt`` strides of
         phase (:class:`OmegaSteer`), at no more than ``max_rate`` Hz/s, the offset within
         ``max_offset * base``, omega within ``[omega_min, omega_max]``.  Each call replaces
-        the previous target and debt.  Raises ValueError for values out of range.
+        the previous target and debt (``debt`` None: keeps the debt still to pay).  Raises
+        ValueError for values out of range.
         """
         self._ramps.steer(base, debt, omega_min, omega_max, max_rate, max_offset)
 

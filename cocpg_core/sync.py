@@ -9,11 +9,15 @@ so that they remain an independent check).
 Gait events (:class:`HipEvents`, one per hip).  Each hip's samples are averaged into 5 ms
 bins; a Schmitt trigger (band ``hysteresis``) on the hip's midline (the middle of its range
 over the last stride and a half) cuts the signal into upper and lower half-cycles.  Each
-half-cycle gives two events: its crossing of the midline (a least-squares line through the
-bins within one band of it, where the hip moves fastest, so noise moves it least) and its
-extreme, timed as the centroid of the part of the half-cycle beyond the top (or bottom)
-quarter of the range, so that a flat or double maximum and noise move it little.  Both hips
-give eight events per stride.
+half-cycle gives four events: its crossing of the midline (a least-squares line through the
+bins within one band of it, where the hip moves fastest, so noise moves it least), its
+crossings of the flank level halfway to its extreme, out and back (timed the same way, where
+the hip still moves fast), and its extreme, timed as the centroid of the part of the
+half-cycle beyond the top (or bottom) quarter of the range, so that a flat or double maximum
+and noise move it little.  The crossings are known at once; an extreme only at the next
+midline crossing, a quarter stride later.  Both hips give sixteen events per stride, at six
+times of the stride (the hips' crossings come in pairs, as the hips swing in antiphase), where
+the midline crossings and extremes alone came in two bursts a stride.
 
 Phase of the wearer (:class:`PhaseSync`).  The top of the driving hip (``sync.joint``) is
 the generator's phase 0 (the right hip's maximum; the left hip's is 0.5): the anchor.  The
@@ -71,6 +75,11 @@ WINDOW_DEFAULT_S = 2.0   # s: that window before a cadence is known
 WINDOW_MAX_S = 4.0       # s: bins kept
 MIN_HALF = 0.15          # strides: the shortest half-cycle (shorter: noise on the band)
 EXTREME_SHARE = 0.25     # an extreme is the centroid of the outer quarter of the range
+FLANK = 0.25             # flank levels: this share of the range from the midline (halfway
+#                          to the extremes)
+FLANK_MIN = 0.1          # strides: the least time beyond a flank level (a sine: 0.33)
+FLANK_FROM = 0.03        # strides: the least time from the midline to the flank level
+GAP_S = 0.05             # s: bins farther apart are a gap in the data
 TRACKER_GAIN = 0.5       # share of each event's phase innovation taken by the tracker
 OFFSET_GAIN = 0.2        # share of each stride's new place of an event in its learned phase
 PERIOD_STRIDES = 1.0     # strides of period measurements whose median gives the cadence
@@ -88,10 +97,10 @@ SYNC_SPECS: Tuple[ParamSpec, ...] = (
               '(or a frozen sensor): run free at the last cadence estimate'),
     ParamSpec('frequency_gain', 0.03, 0.0, 1.0, '1',
               'share of the way the cadence estimate moves to the median stride frequency '
-              'of the last two strides at each stride-period measurement (8 per stride with '
+              'of the last two strides at each stride-period measurement (16 per stride with '
               'both hips; 1: the median itself)'),
-    ParamSpec('phase_gain', 0.4, 0.0, 1.0, '1',
-              'share of the phase error to the wearer paid at each gait event (8 per stride '
+    ParamSpec('phase_gain', 0.3, 0.0, 1.0, '1',
+              'share of the phase error to the wearer paid at each gait event (16 per stride '
               'with both hips), as a temporary frequency offset'),
     ParamSpec('omega_min', 0.3, SPECS['omega'].low, SPECS['omega'].high, 'Hz',
               'lowest stride frequency the sync may set'),
@@ -257,9 +266,10 @@ class PhaseHistory:
         return self.phases[i]
 
 
-# Event kinds of one hip, in the order they come in a stride: maximum, falling midline
-# crossing, minimum, rising midline crossing.
-KINDS = ('top', 'down', 'bottom', 'up')
+# Event kinds of one hip, in the order they come in a stride: maximum, the falling crossings
+# of the upper flank level, the midline and the lower flank level, minimum, the rising
+# crossings of the lower flank level, the midline and the upper flank level.
+KINDS = ('top', 'down_hi', 'down', 'down_lo', 'bottom', 'up_lo', 'up', 'up_hi')
 
 
 class HipEvents:
@@ -288,11 +298,15 @@ class HipEvents:
         self._side = 0              # +1 upper half-cycle, -1 lower, 0 not known yet
         self._seg = -1              # index of the bin where the current half-cycle began
         self._partial = True        # the current half-cycle began before it was seen
+        self._flanks = 2            # flank-level crossings of this half-cycle made (0-2)
+        self._flank_t = 0.0         # time of the bin of the way out
+        self._fresh_from: Optional[float] = None  # first bin after the last gap in the data
         self._since_levels = 0
 
     def interrupt(self) -> None:
         """Drop the current half-cycle (after a gap in the data); keep the hip's range."""
         self._side, self._seg = 0, -1
+        self._flanks = 2
 
     def set_cadence(self, f: Optional[float]) -> None:
         """Take the window for the hip's range from the cadence estimate ``f`` (Hz)."""
@@ -305,7 +319,7 @@ class HipEvents:
             self._bin_t0 = t
         if t - self._bin_t0 >= BIN_S and self._n:
             out = self._close_bin()
-            self._bin_t0 = t
+            self._bin_t0 = self._last_t = t  # (a bin of one sample is centred on it)
             self._acc, self._n = v, 1
             return out
         self._acc += v
@@ -317,6 +331,8 @@ class HipEvents:
         bt, bv = self.bt, self.bv
         bt.append(self._bin_t0 + 0.5 * (self._last_t - self._bin_t0))
         bv.append(self._acc / self._n)
+        if len(bt) > 1 and bt[-1] - bt[-2] > GAP_S:
+            self._fresh_from = bt[-1]  # a gap in the data: the range is kept a window
         if bt[-1] - bt[0] > WINDOW_MAX_S + 1.0:  # trim, keeping the current half-cycle
             cut = max(min(len(bt) // 4, self._seg if self._seg > 0 else len(bt) // 4), 1)
             del bt[:cut], bv[:cut]
@@ -329,7 +345,7 @@ class HipEvents:
         v, h = bv[-1], 0.5 * self.band
         side = 1 if v > self._mid + h else (-1 if v < self._mid - h else 0)
         if side == 0 or side == self._side:
-            return []
+            return self._flank(v, h)
         i = len(bv) - 1
         if self._seg >= 0 and bt[i] - bt[self._seg] < MIN_HALF * self.window_s / WINDOW_STRIDES:
             return []  # noise across the band just after a crossing: not a half-cycle
@@ -345,7 +361,42 @@ class HipEvents:
                 out.append((cross, 'down' if side < 0 else 'up'))
         self._partial = self._side == 0
         self._side, self._seg = side, i
+        self._flanks = 2 if self._partial else 0  # (a half-cycle seen from its start only)
         return out
+
+    def _flank(self, v: float, h: float) -> List[Tuple[float, str]]:
+        """
+        Return the crossing of the half-cycle's flank level the last bin completes, if any.
+
+        The flank level lies halfway from the midline to the half-cycle's extreme (``FLANK``
+        of the range from the midline), where the hip still moves fast; it is crossed once
+        on the way out and once on the way back (a Schmitt trigger of the same band), both
+        timed like a midline crossing and known at once, where an extreme is known only at
+        the next midline crossing.
+        """
+        if self._side == 0 or self._flanks >= 2 or self._seg < 0:
+            return []
+        side = self._side
+        level = self._mid + side * FLANK * self._range
+        beyond = (v - level) * side
+        t_bin = self.bt[-1]
+        stride = self.window_s / WINDOW_STRIDES
+        if self._flanks == 0 and beyond > h:
+            if t_bin - self.bt[self._seg] < FLANK_FROM * stride:
+                # At once after the midline: a jump in the signal, not a swing (a sine takes
+                # 0.08 stride from the midline to the flank level): no flank events here.
+                self._flanks = 2
+                return []
+            self._flanks, self._flank_t = 1, t_bin
+            kind = 'up_hi' if side > 0 else 'down_lo'
+        elif (self._flanks == 1 and beyond < -h
+              and t_bin - self._flank_t >= FLANK_MIN * stride):
+            # (Noise back across the band just after the way out is not the way back.)
+            self._flanks = 2
+            kind = 'down_hi' if side > 0 else 'up_lo'
+        else:
+            return []
+        return [(self._crossing(len(self.bv) - 1, level), kind)]
 
     def _levels(self) -> None:
         """Set the midline and range from the bins of the last window (None until seen)."""
@@ -354,6 +405,11 @@ class HipEvents:
         if not bt:
             return
         t_from = bt[-1] - self.window_s
+        if self._mid is not None and self._fresh_from is not None and (
+                self._fresh_from > t_from):
+            # Not a whole window since a gap: the few bins after it would give a range of a
+            # part of a swing (flank levels near the midline, events early); keep the last.
+            return
         j = len(bt) - 1
         while j > 0 and bt[j - 1] >= t_from:
             j -= 1
@@ -386,9 +442,10 @@ class HipEvents:
                 swt += w * bt[k]
         return swt / sw if sw > 0.0 else None
 
-    def _crossing(self, i: int) -> Optional[float]:
-        """Time (s) the hip crossed its midline: a line through the bins near it."""
-        bt, bv, mid, h = self.bt, self.bv, self._mid, self.band
+    def _crossing(self, i: int, level: Optional[float] = None) -> float:
+        """Time (s) the hip crossed its midline (or ``level``): a line through the bins near it."""
+        bt, bv, h = self.bt, self.bv, self.band
+        mid = self._mid if level is None else level
         # The bins of the last tenth of a stride within two bands of the midline (where the
         # hip moves fastest; noise may put single bins farther out).
         t_from = bt[i] - 0.1 * self.window_s / WINDOW_STRIDES
@@ -416,6 +473,8 @@ class Steer:
     """
     What the sync asks of the reference: run at ``base`` Hz and add ``debt`` strides.
 
+    ``debt`` None: keep the debt still to pay (a new base only).
+
     ``max_offset``: the largest frequency offset for paying the debt, share of ``base``.
     ``shift``: strides to add to the gait's phase at once, by a cross-fade of the output
     (:meth:`cocpg_core.reference.Reference.rephase`; 0: none).  The sync has already shifted
@@ -423,7 +482,7 @@ class Steer:
     """
 
     base: float
-    debt: float
+    debt: Optional[float]
     max_offset: float = SYNC_SPEC['max_phase_correction'].default
     shift: float = 0.0
 
@@ -444,7 +503,8 @@ def merge(first: Optional[Steer], then: Optional[Steer]) -> Optional[Steer]:
     """Return the steering of ``first`` followed by ``then``: the last target, both shifts."""
     if then is None or first is None:
         return then or first
-    return Steer(then.base, then.debt, then.max_offset, first.shift + then.shift)
+    debt = first.debt if then.debt is None else then.debt
+    return Steer(then.base, debt, then.max_offset, first.shift + then.shift)
 
 
 @dataclass(frozen=True)
@@ -690,7 +750,10 @@ class PhaseSync:
             self._pending.append((t, key))
             return
         t0, self._anchor_t = self._anchor_t, t
-        pending, self._pending = self._pending, []
+        # Events after this anchor's time wait for the next: an extreme is reported only at
+        # the next midline crossing, after the flank crossing that follows it.
+        pending = self._pending
+        self._pending = [(te, k) for te, k in pending if te > t]
         if t0 is None or self.f_hat is None or not 0.6 < (t - t0) * self.f_hat < 1.5:
             return
         for te, k in pending:
@@ -765,11 +828,17 @@ class PhaseSync:
         if prev is not None and t_k - prev < 1.0 / c.omega_max:
             self.counters['rejected_events'] += 1  # a spike or a double event
             return None
+        f_before = self.f_hat
         f_meas = self._period(t_k, key)
         self._learn(t_k, key)
         self.counters['events'] += 1
         phi_m = self._anchor_phase(key)
         if phi_m is None:
+            # Its place in the stride not learned yet: no phase measurement; but the cadence
+            # estimate its period moved is the generator's base from now (the debt kept).
+            if f_before is not None and self.f_hat is not None and self.f_hat != f_before \
+                    and self.state in ('acquiring', 'tracking', 'locked'):
+                return Steer(self._base(None), None, c.max_phase_correction)
             return None
         if self.f_hat is None:  # no period yet: start from the generator's omega
             latest = history.latest()
@@ -793,7 +862,9 @@ class PhaseSync:
             self._phi = pred + gain * r
             # The frequency: a second-order tracker, so that it follows a change of speed.
             # (an alpha-beta filter: frequency_gain is beta, per event, for events a
-            # 1/n stride apart).
+            # 1/n stride apart; n as the gains were set with 8 events a stride, before the
+            # flank crossings doubled them: each event now moves the frequency as much as one
+            # of those did.)
             n = 8.0 if c.both_hips else 4.0
             # A persistent innovation (a ramp of speed, not stride-to-stride noise) raises
             # beta: its mean over two strides against its standard error.

@@ -113,8 +113,8 @@ def _sync_rows():
                     "name in joint_names (its maximum flexion is the generator's phase 0, or "
                     '0.5 for the left)', group='sync')
     yield NodeParam('sync.both_hips', 'bool', True,
-                    'take gait events from both hips (8 per stride), not from sync.joint alone '
-                    '(4)', group='sync')
+                    'take gait events from both hips (16 per stride), not from sync.joint alone '
+                    '(8)', group='sync')
     for s in SYNC_SPECS:
         yield NodeParam('sync.' + s.name, 'double', s.default, s.description, s.unit, s.low,
                         s.high, group='sync')

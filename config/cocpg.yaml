@@ -47,10 +47,10 @@ cocpg:
     # to the measured hip on /daq/joint_states.  All live; ranges in each descriptor.
     sync.enabled: false            # follow the wearer (true) or run at omega (false)
     sync.joint: right_hip          # anchoring hip: right_hip or left_hip (its max flexion)
-    sync.both_hips: true           # gait events from both hips (8 per stride), not one (4)
+    sync.both_hips: true           # gait events from both hips (16 per stride), not one (8)
     sync.timeout: 0.2              # s without a valid (or with a frozen) sample: run free
     sync.frequency_gain: 0.03      # share of the way to the measured stride frequency per event
-    sync.phase_gain: 0.4           # share of the phase error paid at each gait event
+    sync.phase_gain: 0.3           # share of the phase error paid at each gait event
     sync.omega_min: 0.3            # Hz, lowest frequency the sync may set
     sync.omega_max: 2.0            # Hz, highest
     sync.max_omega_rate: 2.0       # Hz/s, largest rate of change of omega under sync
