@@ -500,3 +500,20 @@ def test_bench_sync_offline_takes_every_sync_parameter_of_a_params_file():
     assert kw == {'phase_gain': 0.6, 'both_hips': False, 'hysteresis': 3.0}
     assert SyncConfig(**kw).phase_gain == 0.6
     assert bench_sync.sync_overrides({'omega': 1.0}, SyncConfig) == {}
+
+
+def test_every_event_kind_of_both_hips_gets_its_place_in_the_stride(rec):
+    # 16 kinds: the extremes, midline and flank crossings of both hips.  The crossing of the
+    # flank after a maximum comes before the maximum is reported (at the next midline
+    # crossing): it waits for the next anchor, so it too is placed, not dropped.
+    from cocpg_core.sync import PhaseHistory
+    rate = 200.0
+    history = PhaseHistory(rate)
+    ps = PhaseSync(SyncConfig())
+    ps.start()
+    for t, (right, left) in zip(rec.t, np.radians(rec.angles[:, :2])):
+        history.record(t, (0.88 * t) % 1.0, 0.88)
+        ps.sample(t, float(right), t, history, float(left))
+    want = {(hip, kind) for hip in (0, 1) for kind in KINDS} - {(0, 'top')}
+    assert set(ps._offsets) == want, sorted(want - set(ps._offsets))
+    assert all(n >= 10 for _, n in ps._offsets.values()), ps._offsets
