@@ -592,6 +592,7 @@ class PhaseSync:
         self._phi: Optional[float] = None   # tracker: the wearer's phase at _phi_t
         self._phi_t = 0.0
         self._rejects = 0
+        self._last_offset = self.config.max_phase_correction  # of the last Steer sent
         self._r_mean = 0.0  # the tracker's innovations: mean and mean square (strides)
         self._r_var = 1e-4
         self._new_acquisition()
@@ -838,7 +839,7 @@ class PhaseSync:
             # estimate its period moved is the generator's base from now (the debt kept).
             if f_before is not None and self.f_hat is not None and self.f_hat != f_before \
                     and self.state in ('acquiring', 'tracking', 'locked'):
-                return Steer(self._base(None), None, c.max_phase_correction)
+                return Steer(self._base(None), None, self._last_offset)
             return None
         if self.f_hat is None:  # no period yet: start from the generator's omega
             latest = history.latest()
@@ -867,7 +868,7 @@ class PhaseSync:
             # of those did.)
             n = 8.0 if c.both_hips else 4.0
             # A persistent innovation (a ramp of speed, not stride-to-stride noise) raises
-            # beta: its mean over two strides against its standard error.
+            # beta: its mean over 2n events (a stride of 16) against its standard error.
             w = 1.0 / (2.0 * n)
             self._r_mean += w * (r - self._r_mean)
             self._r_var += 0.5 * w * (r * r - self._r_var)
@@ -912,6 +913,7 @@ class PhaseSync:
             self._locked = False
         self.state, self.reason = ('locked' if self._locked else 'tracking'), ''
         steer = self._correction(base, e_now)
+        self._last_offset = steer.max_offset
         if steer.shift:
             # The caller cross-fades the gait by as much (Reference.rephase): the phases held
             # move with it, so that later events compare with the phase now run on.
