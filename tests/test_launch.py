@@ -180,7 +180,11 @@ def test_cocpg_launch_publishes_takes_ros2_param_and_service_and_stops_cleanly(
         probe.close()
         launch.kill()
     assert_all_finished_cleanly(launch, 1)
-    assert 'user interrupted with ctrl-c' in launch.output()
+    # Not asserted: launch's own 'user interrupted with ctrl-c' line.  The node gets the same
+    # SIGINT from the process group, may exit first, and launch can then shut down without
+    # logging its own SIGINT (a race in upstream ros2 launch; seen once with exit 0 and the
+    # node 'finished cleanly').  The stop as a terminal does it is what the checks above and
+    # below hold: exit 0, the node finished cleanly, no traceback, no escalation, in time.
     assert waited < 5.0, f'{waited:.1f} s to stop'
     assert len(got) > n_before  # it published on while stopping
     np.testing.assert_allclose(got[-1][1][2], STANDING_RAD, atol=np.radians(0.05))
