@@ -4,7 +4,8 @@ Shared test setup: the repository root on sys.path, paths tests use, and the mar
 The fast part of the suite, for a developer between edits (well under a minute):
 ``bash scripts/run test -m "not ros and not slow"``; the DDS/process tests alone:
 ``-m ros``.  Every test module that starts processes is marked ``ros`` here, so a new one
-only has to be added to ``PROCESS_MODULES``.
+only has to be added to ``PROCESS_MODULES``; its tests that start none are listed in
+``NO_PROCESS_TESTS``.
 """
 
 import os
@@ -75,6 +76,22 @@ SLOW_TESTS = frozenset({
 })
 
 
+# Tests of those modules that start no process, talk no DDS and time no loop (files, and
+# the package in the test's process): core tests, wherever they are.
+NO_PROCESS_TESTS = frozenset({
+    'test_read_bag_refuses_a_bad_bag_naming_it',  # test_bad_bags.py
+    'test_truncation_anywhere_and_corrupt_bytes_never_crash_or_hang',
+    'test_shipped_bags_hold_the_source_recordings',  # test_bags.py
+    'test_gaitprint_signs_match_the_source_columns',
+    'test_bad_bags_get_a_clear_error_naming_the_bag',
+    'test_bag_of_the_wrong_type_or_without_the_joints',
+    'test_the_per_sample_sensor_chain_is_the_array_one_bit_for_bit',  # test_daq_node.py
+    'test_results_md_holds_the_output_of_reproduce_unchanged',  # test_evaluate_cli.py
+    'test_launch_files_are_importable',  # test_node_startup.py
+    'test_simulate_steps_exactly_as_the_generator',  # test_simulate.py
+})
+
+
 # A module that uses any of these starts processes, listed above or not.
 PROCESS_HINTS = ('import subprocess', 'from ros_helpers import', 'import ros_helpers')
 
@@ -95,7 +112,7 @@ def pytest_collection_modifyitems(config, items):
         path = str(item.fspath)
         if path not in seen:
             seen[path] = _starts_processes(path)
-        if seen[path]:
+        if seen[path] and item.originalname not in NO_PROCESS_TESTS:
             item.add_marker(pytest.mark.ros)
         if item.originalname in SLOW_TESTS:
             item.add_marker(pytest.mark.slow)
