@@ -1,5 +1,5 @@
 """
-The CI version of benchmarks/bench_long_run.py: the same three processes for 20 s.
+The CI version of benchmarks/bench_long_run.py: the same three processes for 10 s.
 
 The figures of a short run on a shared machine are noise (the 10-minute run and its figures
 are in docs/BENCHMARKS.md), so only what must hold at any length is asserted: the three
@@ -15,7 +15,11 @@ import sys
 from conftest import ROOT
 from ros_helpers import node_env
 
-DURATION_S = 20
+# The figures are taken after a warm-up of the first message's time + duration / 4 (1-3 s +
+# 2.5 s here): 10 s leaves 4-6 s of each 1 kHz stream (over 4000 messages, > 2000 asserted),
+# the phase fit over as long (its slope is exact at any length), RSS samples at 1 per s from
+# 5 s on (3 needed) and a progress line at 5 s.
+DURATION_S = 10
 
 
 def test_long_run_benchmark_short(tmp_path):
