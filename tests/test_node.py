@@ -15,6 +15,8 @@ from std_srvs.srv import SetBool, Trigger
 RATE = 1000
 NAMES = ['right_hip', 'left_hip', 'right_knee', 'left_knee']
 VMAX = np.array(DEFAULT_LIMITS.max_velocity)
+WINDOW_S = 4.0  # the steady stream judged (s)
+TRANSITION_S = 1.0  # transition_time of config/cocpg.yaml: every change's ramp or blend
 
 
 @pytest.fixture(scope='module')
@@ -64,12 +66,13 @@ def _assert_no_jump(samples, slack=1e-9):
 
 
 def test_publishes_99_percent_at_1khz_with_names_and_units(node):
+    # 4 s: 3.6 strides, so at least 3 upward crossings for the stride frequency (2 strides).
     t0 = time.monotonic()
-    time.sleep(5.0)
-    samples = [m for t, m in node['probe'].snapshot(node['ref']) if t0 <= t < t0 + 5.0]
+    time.sleep(WINDOW_S)
+    samples = [m for t, m in node['probe'].snapshot(node['ref']) if t0 <= t < t0 + WINDOW_S]
     stamps, pos, vel = _arrays(samples)
     span = stamps[-1] - stamps[0]
-    expected = 5.0 * RATE
+    expected = WINDOW_S * RATE
     assert len(set(np.round(stamps, 6))) >= 0.99 * expected, (len(samples), span)
     assert all(s[1] == NAMES for s in samples)
     # Radians: hip flexion of the default gait spans about 42 deg = 0.73 rad.
@@ -107,7 +110,9 @@ def test_live_parameter_change_follows_without_jump(node, name, value):
     extra = {} if name == 'omega' else {'output_map': 'paper'}
     res = probe.set_params(client, atomically=True, **{name: value}, **extra)
     assert res[0].successful, res[0].reason
-    time.sleep(6.0)
+    # 4.5 s: the 2 strides let pass (1.4 s at omega 1.4, 2.2 s at 0.9), then at least 2
+    # complete strides at 1.4 Hz (3 upward crossings, 2.1 s), or a whole one at 0.9 Hz.
+    time.sleep(4.5)
     samples = _since(node, t_set)
     _assert_no_jump(samples)
     stamps, pos, _ = _arrays(samples)
@@ -126,7 +131,7 @@ def test_live_parameter_change_follows_without_jump(node, name, value):
         assert abs(mid - 9.0 - (value - 6.1)) < 0.5
     restore = {'output_map': 'harmonic'} if extra else {}
     assert probe.set_params(client, atomically=True, **{name: before}, **restore)[0].successful
-    time.sleep(2.0)
+    time.sleep(TRANSITION_S + 0.5)  # the ramp back, before the next test
 
 
 @pytest.mark.parametrize('name, value, words', [
@@ -196,7 +201,7 @@ def test_services_blend_without_jump(node, service):
     if service == 'enable':
         res = probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=False))
         assert res.success, res.message
-        time.sleep(2.5)
+        time.sleep(TRANSITION_S + 1.0)  # the blend to standing, then 0.5 s standing still
         standing = _since(node, time.monotonic() - 0.5)
         _, pos, vel = _arrays(standing)
         assert np.ptp(pos, axis=0).max() < 1e-9 and np.abs(vel).max() < 1e-9  # standing still
@@ -207,7 +212,9 @@ def test_services_blend_without_jump(node, service):
         res = probe.call(Trigger, f'/cocpg/{service}', Trigger.Request())
         assert res.success, res.message
     t_done = time.monotonic()  # the reset happened between t_call and t_done
-    time.sleep(3.0)
+    # The blend (transition_time) with 1 s to spare; a perturbation's way back to the cycle
+    # is the gait's own dynamics: 3 s.
+    time.sleep(3.0 if service == 'perturb' else TRANSITION_S + 1.0)
     samples = _since(node, t_call)
     _assert_no_jump(samples)
     # A blend, not a step: no sample-to-sample change much above what the gait itself makes.
