@@ -11,6 +11,7 @@ from ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe, start_no
 from sensor_msgs.msg import JointState
 
 DEFAULT = MapConfig()
+TRANSITION_S = 1.0  # transition_time of config/cocpg.yaml: the blend-in at start, every ramp
 
 
 @pytest.fixture(scope='module')
@@ -46,8 +47,13 @@ def _mean_stride(received):
 
 
 def test_default_is_the_harmonic_population_curve(node):
+    # The gait after the blend-in from standing: 5 s, 3 or 4 whole strides (each the same:
+    # the generator is deterministic; 2 are needed), none of them with the blend in it.
+    probe = node['probe']
+    probe.wait_for(lambda: len(probe.snapshot(node['ref'])) > 1000 * TRANSITION_S + 100, 20.0,
+                   'the end of the blend-in')
     t0 = time.monotonic()
-    time.sleep(9.0)
+    time.sleep(5.0)
     got = _mean_stride(_since(node, t0))
     ph = np.arange(200) / 200
     coef = DEFAULT.at(0.9)
@@ -73,7 +79,7 @@ def test_coefficients_ramp_in_and_a_switch_cross_fades_without_jump(node):
     res = probe.set_params(client, atomically=True, output_map='harmonic',
                            **{'harmonic.right_knee': list(DEFAULT.coefficients[2])})
     assert res[0].successful, res[0].reason
-    time.sleep(3.0)
+    time.sleep(TRANSITION_S + 1.0)  # the cross-fade back, judged by assert_safe_stream
     received = _since(node, t_set)
     assert_safe_stream(received)  # every sample: no jump, within the limits
     ns = np.array([m[0] for _, m in received], dtype=np.int64)
@@ -114,7 +120,7 @@ def test_narrowing_the_limits_is_not_refused_on_account_of_the_curve(node):
     narrow[3] = 0.6  # left hip upper limit 34 deg: the default curve reaches 36 deg
     res = probe.set_params(client, position_limits=narrow)[0]
     assert res.successful, res.reason
-    time.sleep(3.0)
+    time.sleep(TRANSITION_S + 0.5)  # braking into the new limit takes ms (max_acceleration)
     t0 = time.monotonic()
     time.sleep(2.0)
     pos = np.array([m[2] for _, m in _since(node, t0)])
