@@ -45,17 +45,45 @@ def expected(rec, start_ns, samples, speed=1.0, offset=0.0, loop=True):
                             for j in range(4)]), stamps
 
 
-def test_publishes_99_percent_at_1khz_and_matches_the_recording_within_quantisation():
-    rec = read_bag(GAITPRINT)
-    with daq('-p', 'noise_std:=0.0') as (proc, probe):
-        start_ns, samples = restart_and_record(probe, 5.0)
-    assert proc.returncode == 0, proc.stderr_text
-    want, stamps = expected(rec, start_ns, samples)
-    span = (stamps[-1] - stamps[0]) * 1e-9
-    assert len(set(stamps)) >= 0.99 * 1000 * span and span > 4.5
-    assert all(s[1] == ['right_hip', 'left_hip', 'right_knee', 'left_knee'] for s in samples)
-    got = np.array([s[2] for s in samples])
-    assert np.abs(got - want).max() <= 0.5 * LSB_RAD + 1e-9  # the ADC's quantisation only
+class TestQuietReplay:
+    """One daq_node without noise for two tests; each starts the replay anew (``~/restart``)."""
+
+    @pytest.fixture(scope='class')
+    def quiet(self):
+        """Yield the probe; the node is stopped at the class's end, before the module's next."""
+        with daq('-p', 'noise_std:=0.0') as (proc, probe):
+            yield probe
+        assert proc.returncode == 0, proc.stderr_text
+
+    def test_publishes_99_percent_at_1khz_and_matches_the_recording_within_quantisation(
+            self, quiet):
+        rec = read_bag(GAITPRINT)
+        start_ns, samples = restart_and_record(quiet, 5.0)
+        want, stamps = expected(rec, start_ns, samples)
+        span = (stamps[-1] - stamps[0]) * 1e-9
+        assert len(set(stamps)) >= 0.99 * 1000 * span and span > 4.5
+        assert all(s[1] == ['right_hip', 'left_hip', 'right_knee', 'left_knee'] for s in samples)
+        got = np.array([s[2] for s in samples])
+        assert np.abs(got - want).max() <= 0.5 * LSB_RAD + 1e-9  # the ADC's quantisation only
+
+    def test_a_live_speed_change_continues_the_replay_without_a_jump(self, quiet):
+        # The class's last test: it leaves the node at speed 1.2.
+        rec = read_bag(GAITPRINT)
+        ref = quiet.record(JointState, '/daq/joint_states', joint_state, depth=10000)
+        start_ns, _ = restart_and_record(quiet, 2.5)
+        assert quiet.set_params(quiet.params('daq'), speed=1.2)[0].successful
+        time.sleep(2.5)
+        samples = [m for _, m in quiet.snapshot(ref) if m[0] >= start_ns]
+        stamps = (np.array([s[0] for s in samples], dtype=np.int64) - start_ns) * 1e-9
+        got = np.array([s[2][0] for s in samples])
+        hip = np.radians(rec.angles[:, 0])
+        # The replay is the recording at speed 1 up to some switch time, then at 1.2 from where
+        # it was (continuous): find the switch time; a jump in recording time would fit none.
+        best = np.inf
+        for switch in np.arange(2.4, 4.5, 0.001):
+            tau = np.where(stamps < switch, stamps, switch + 1.2 * (stamps - switch))
+            best = min(best, np.abs(np.interp(tau, rec.t, hip) - got).max())
+        assert best <= 0.5 * LSB_RAD + 1e-9, best
 
 
 def test_noise_is_the_modelled_white_noise():
@@ -136,27 +164,6 @@ def test_a_bag_without_the_joints_stops_the_node(tmp_path):
     proc.wait(timeout=20.0)
     err = proc.stderr.read()
     assert proc.returncode == 1 and 'lacks joint' in err, err
-
-
-def test_a_live_speed_change_continues_the_replay_without_a_jump():
-    rec = read_bag(GAITPRINT)
-    with daq('-p', 'noise_std:=0.0') as (proc, probe):
-        ref = probe.record(JointState, '/daq/joint_states', joint_state, depth=10000)
-        start_ns, _ = restart_and_record(probe, 2.5)
-        assert probe.set_params(probe.params('daq'), speed=1.2)[0].successful
-        time.sleep(2.5)
-        samples = [m for _, m in probe.snapshot(ref) if m[0] >= start_ns]
-    assert proc.returncode == 0, proc.stderr_text
-    stamps = (np.array([s[0] for s in samples], dtype=np.int64) - start_ns) * 1e-9
-    got = np.array([s[2][0] for s in samples])
-    hip = np.radians(rec.angles[:, 0])
-    # The replay is the recording at speed 1 up to some switch time, then at 1.2 from where
-    # it was (continuous): find the switch time; a jump in recording time would fit none.
-    best = np.inf
-    for switch in np.arange(2.4, 4.5, 0.001):
-        tau = np.where(stamps < switch, stamps, switch + 1.2 * (stamps - switch))
-        best = min(best, np.abs(np.interp(tau, rec.t, hip) - got).max())
-    assert best <= 0.5 * LSB_RAD + 1e-9, best
 
 
 @pytest.mark.parametrize('noise_std', [0.0, 0.001, 0.5])
