@@ -77,7 +77,9 @@ def test_a_narrowing_below_the_motion_brakes_within_the_acceleration_then_holds(
     t_set = time.monotonic()
     res = probe.set_params(client, max_velocity=vmax[:2] + [KNEE_NARROW, KNEE_NARROW])[0]
     assert res.successful, res.reason
-    time.sleep(3.0)
+    # 2 s: after the 0.6 s below, more than a whole stride (1.1 s), the knee's fastest
+    # swing included, in which it must hold the narrowed speed.
+    time.sleep(2.0)
     got = [(t, m) for t, m in probe.snapshot(node['ref']) if t >= t_set - 1.0]
     figures = assert_safe_stream(got)  # within the old limits throughout
     ns = np.array([m[0] for _, m in got], dtype=np.int64)
