@@ -171,7 +171,7 @@ def test_a_topic_that_appears_later_is_announced_and_picked_up(tmp_path):
     try:
         _, waiting = read_line(rec, 'waiting for', 30.0)
         assert '/rec_test/late' in waiting
-        time.sleep(1.0)  # it waits on (it looks for the topic every 50 ms)
+        time.sleep(2.0)
         # No waiting for the subscription: the stream starts with the publisher.
         pub = start_publisher('--topics', '/rec_test/late', '--rate', '1000', '--duration',
                               '4')
