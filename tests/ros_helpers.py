@@ -113,6 +113,20 @@ class Probe:
         with self._lock:
             return list(out)
 
+    def last(self, out):
+        """Return the newest entry of a recorded list (None while it is empty)."""
+        with self._lock:
+            return out[-1] if out else None
+
+    def wait_stamped(self, out, stamp_ns, timeout=20.0, what='samples'):
+        """
+        Wait until ``out`` (:func:`joint_state` records) has a sample stamped >= ``stamp_ns``.
+
+        A node not on sim time stamps with this machine's system clock (``time.time_ns()``): a
+        stretch of the stream chosen by stamps is as long as asked, however late it arrives.
+        """
+        self.wait_for(lambda: (self.last(out) or (0, (-1,)))[1][0] >= stamp_ns, timeout, what)
+
     def wait_for(self, predicate, timeout=15.0, what='condition'):
         """Wait until ``predicate()`` is true; fail the test after ``timeout`` s."""
         t_end = time.monotonic() + timeout

@@ -45,6 +45,16 @@ def _since(node, t_mono):
     return [m for t, m in node['probe'].snapshot(node['ref']) if t >= t_mono]
 
 
+def _stamped_from(node, stamp_ns):
+    return [m for _, m in node['probe'].snapshot(node['ref']) if m[0] >= stamp_ns]
+
+
+def _wait_stream(node, stamp_ns, seconds):
+    """Wait until the probe has the stream up to ``seconds`` after the stamp ``stamp_ns``."""
+    node['probe'].wait_stamped(node['ref'], stamp_ns + int(seconds * 1e9), seconds + 20.0,
+                               f'{seconds:g} s of references')
+
+
 def _arrays(samples):
     """Return stamps (s, from the first sample: exact to the ns), positions, velocities."""
     ns = np.array([s[0] for s in samples], dtype=np.int64)
@@ -104,16 +114,16 @@ def test_diagnostics_report_rate_and_state(node):
 def test_live_parameter_change_follows_without_jump(node, name, value):
     probe, client = node['probe'], node['client']
     before = probe.get_params(client, name)[0]
-    t_set = time.monotonic()
+    ns_set = time.time_ns()  # the clock the node stamps with
     # d11 and p1 shape the paper's output map (the harmonic one, the default, has its own
     # coefficients): switch to it for these two, together with the change.
     extra = {} if name == 'omega' else {'output_map': 'paper'}
     res = probe.set_params(client, atomically=True, **{name: value}, **extra)
     assert res[0].successful, res[0].reason
-    # 4.5 s: the 2 strides let pass (1.4 s at omega 1.4, 2.2 s at 0.9), then at least 2
-    # complete strides at 1.4 Hz (3 upward crossings, 2.1 s), or a whole one at 0.9 Hz.
-    time.sleep(4.5)
-    samples = _since(node, t_set)
+    # 4.5 s of the stream: the 2 strides let pass (1.4 s at omega 1.4, 2.2 s at 0.9), then at
+    # least 2 complete strides at 1.4 Hz (3 upward crossings, 2.1 s), or a whole one at 0.9 Hz.
+    _wait_stream(node, ns_set, 4.5)
+    samples = _stamped_from(node, ns_set)
     _assert_no_jump(samples)
     stamps, pos, _ = _arrays(samples)
     hip = pos[:, 0]
@@ -201,8 +211,10 @@ def test_services_blend_without_jump(node, service):
     if service == 'enable':
         res = probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=False))
         assert res.success, res.message
-        time.sleep(TRANSITION_S + 1.0)  # the blend to standing, then 0.5 s standing still
-        standing = _since(node, time.monotonic() - 0.5)
+        # The blend to standing, then 0.5 s standing still.
+        ns_off = time.time_ns()
+        _wait_stream(node, ns_off, TRANSITION_S + 1.0)
+        standing = _stamped_from(node, ns_off + int((TRANSITION_S + 0.5) * 1e9))
         _, pos, vel = _arrays(standing)
         assert np.ptp(pos, axis=0).max() < 1e-9 and np.abs(vel).max() < 1e-9  # standing still
         assert np.allclose(np.degrees(pos[-1]), [0.0, 0.0, 2.0, 2.0], atol=1e-6)
@@ -214,7 +226,7 @@ def test_services_blend_without_jump(node, service):
     t_done = time.monotonic()  # the reset happened between t_call and t_done
     # The blend (transition_time) with 1 s to spare; a perturbation's way back to the cycle
     # is the gait's own dynamics: 3 s.
-    time.sleep(3.0 if service == 'perturb' else TRANSITION_S + 1.0)
+    _wait_stream(node, time.time_ns(), 3.0 if service == 'perturb' else TRANSITION_S + 1.0)
     samples = _since(node, t_call)
     _assert_no_jump(samples)
     # A blend, not a step: no sample-to-sample change much above what the gait itself makes.

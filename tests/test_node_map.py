@@ -38,6 +38,16 @@ def _since(node, t_mono):
     return [(t, m) for t, m in node['probe'].snapshot(node['ref']) if t >= t_mono]
 
 
+def _stamped_from(node, stamp_ns):
+    return [(t, m) for t, m in node['probe'].snapshot(node['ref']) if m[0] >= stamp_ns]
+
+
+def _wait_stream(node, stamp_ns, seconds):
+    """Wait until the probe has the stream up to ``seconds`` after the stamp ``stamp_ns``."""
+    node['probe'].wait_stamped(node['ref'], stamp_ns + int(seconds * 1e9), seconds + 20.0,
+                               f'{seconds:g} s of references')
+
+
 def _mean_stride(received):
     ns = np.array([m[0] for _, m in received], dtype=np.int64)
     t = (ns - ns[0]) * 1e-9
@@ -52,9 +62,9 @@ def test_default_is_the_harmonic_population_curve(node):
     probe = node['probe']
     probe.wait_for(lambda: len(probe.snapshot(node['ref'])) > 1000 * TRANSITION_S + 100, 20.0,
                    'the end of the blend-in')
-    t0 = time.monotonic()
-    time.sleep(5.0)
-    got = _mean_stride(_since(node, t0))
+    ns0 = time.time_ns()  # the clock the node stamps with
+    _wait_stream(node, ns0, 5.0)
+    got = _mean_stride(_stamped_from(node, ns0))
     ph = np.arange(200) / 200
     coef = DEFAULT.at(0.9)
     for j in (0, 2):  # right hip and knee over the gait phase (cut at the hip maximum)
@@ -120,10 +130,11 @@ def test_narrowing_the_limits_is_not_refused_on_account_of_the_curve(node):
     narrow[3] = 0.6  # left hip upper limit 34 deg: the default curve reaches 36 deg
     res = probe.set_params(client, position_limits=narrow)[0]
     assert res.successful, res.reason
-    time.sleep(TRANSITION_S + 0.5)  # braking into the new limit takes ms (max_acceleration)
-    t0 = time.monotonic()
-    time.sleep(2.0)
-    pos = np.array([m[2] for _, m in _since(node, t0)])
+    # From 1.5 s after the change (braking into the new limit takes ms at max_acceleration),
+    # 2 s of the stream: a whole stride, the left hip's maximum in it.
+    ns_from = time.time_ns() + int((TRANSITION_S + 0.5) * 1e9)
+    _wait_stream(node, ns_from, 2.0)
+    pos = np.array([m[2] for _, m in _stamped_from(node, ns_from)])
     assert pos[:, 1].max() <= 0.6 + 1e-9  # the limiter holds the new limit
     # ... but a new curve beyond the narrowed limit is refused.
     hip = list(DEFAULT.coefficients[1])
