@@ -321,10 +321,9 @@ def run_offline(cond, duration, params_file, code, output_map='harmonic'):
         from cocpg_ros.params_file import load_model_parameters
         params = CocpgParams(**load_model_parameters(params_file))
     if params_file:
-        import yaml
-        with open(params_file) as f:
-            rp = yaml.safe_load(f)['cocpg']['ros__parameters']
-        sync_kw = sync_overrides(rp, sim.SyncConfig)
+        # As the node reads the file (its /** and cocpg sections, nested names flattened).
+        from cocpg_ros.params_file import load_node_parameters
+        sync_kw = sync_overrides(load_node_parameters(params_file), sim.SyncConfig)
         if sync_kw:
             kw['config'] = sim.SyncConfig(**sync_kw)
         if not code:  # the fitted output map too (another checkout: its own default)

@@ -96,6 +96,16 @@ def load_map_config(path: str, node_name: str = NODE_NAME) -> MapConfig:
         raise ParamsFileError(f'{path}: {e}') from None
 
 
+def load_node_parameters(path: str, node_name: str = NODE_NAME) -> Dict[str, object]:
+    """
+    Return every parameter the node would take from the params file at ``path``, flattened.
+
+    Its ``/**``, ``/<node_name>`` and ``<node_name>`` sections merged in that order, nested
+    names flattened (``sync.phase_gain``).  Raises ParamsFileError naming the problem.
+    """
+    return _node_section(path, node_name)
+
+
 def _node_section(path: str, node_name: str) -> Dict[str, object]:
     """Return the flattened parameters of ``node_name`` in the params file at ``path``."""
     try:
