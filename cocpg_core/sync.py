@@ -306,7 +306,11 @@ class HipEvents:
     def interrupt(self) -> None:
         """Drop the current half-cycle (after a gap in the data); keep the hip's range."""
         self._side, self._seg = 0, -1
-        self._flanks = 2
+
+    @property
+    def _stride_s(self) -> float:
+        """Return the stride (s) the detector works with: its range window / WINDOW_STRIDES."""
+        return self.window_s / WINDOW_STRIDES
 
     def set_cadence(self, f: Optional[float]) -> None:
         """Take the window for the hip's range from the cadence estimate ``f`` (Hz)."""
@@ -347,7 +351,7 @@ class HipEvents:
         if side == 0 or side == self._side:
             return self._flank(v, h)
         i = len(bv) - 1
-        if self._seg >= 0 and bt[i] - bt[self._seg] < MIN_HALF * self.window_s / WINDOW_STRIDES:
+        if self._seg >= 0 and bt[i] - bt[self._seg] < MIN_HALF * self._stride_s:
             return []  # noise across the band just after a crossing: not a half-cycle
         out = []
         if self._side != 0 and self._seg >= 0:
@@ -380,7 +384,7 @@ class HipEvents:
         level = self._mid + side * FLANK * self._range
         beyond = (v - level) * side
         t_bin = self.bt[-1]
-        stride = self.window_s / WINDOW_STRIDES
+        stride = self._stride_s
         if self._flanks == 0 and beyond > h:
             if t_bin - self.bt[self._seg] < FLANK_FROM * stride:
                 # At once after the midline: a jump in the signal, not a swing (a sine takes
@@ -448,7 +452,7 @@ class HipEvents:
         mid = self._mid if level is None else level
         # The bins of the last tenth of a stride within two bands of the midline (where the
         # hip moves fastest; noise may put single bins farther out).
-        t_from = bt[i] - 0.1 * self.window_s / WINDOW_STRIDES
+        t_from = bt[i] - 0.1 * self._stride_s
         j = i
         while j > 0 and bt[j - 1] >= t_from:
             j -= 1
