@@ -85,9 +85,16 @@ OFFSET_GAIN = 0.2        # share of each stride's new place of an event in its l
 PERIOD_STRIDES = 1.0     # strides of period measurements whose median gives the cadence
 MEDIAN_BAND = 0.1       # the tracker's frequency stays within this of the median period
 PERIOD_OUTLIER = 0.3     # relative distance from the cadence beyond which a period is odd
-BOOST_FROM = 1.0
+# A persistent innovation raises the tracker's beta (frequency_gain): by BOOST_GAIN per unit
+# of its z^2 beyond BOOST_FROM (at most BOOST_MAX units: 3 times), z the innovations' mean
+# over about BOOST_STRIDES strides against its standard error.  A speed ramp pushes the
+# innovations one way for many strides; one odd stride (stride-to-stride jitter) only for
+# its own length, then back: over three strides its mean stays small.  (Over one stride,
+# until 2026-12-16, every jittered stride raised beta: omega spread 0.1-0.3 points more.)
+BOOST_FROM = 2.0
 BOOST_MAX = 8.0
 BOOST_GAIN = 0.25
+BOOST_STRIDES = 3.0
 REJECTS_TO_RESTART = 4   # outlier events in a row after which the tracker starts afresh
 
 # The sync parameters (the node declares them as ``sync.<name>``, docs/NODE.md).
@@ -599,6 +606,7 @@ class PhaseSync:
         self._last_offset = self.config.max_phase_correction  # of the last Steer sent
         self._r_mean = 0.0  # the tracker's innovations: mean and mean square (strides)
         self._r_var = 1e-4
+        self.boost = 1.0  # the factor on beta at the last event (BOOST_*)
         self._new_acquisition()
 
     def _new_acquisition(self) -> None:
@@ -872,12 +880,14 @@ class PhaseSync:
             # of those did.)
             n = 8.0 if c.both_hips else 4.0
             # A persistent innovation (a ramp of speed, not stride-to-stride noise) raises
-            # beta: its mean over 2n events (a stride of 16) against its standard error.
-            w = 1.0 / (2.0 * n)
+            # beta: its mean over BOOST_STRIDES strides (of 2n events) against its
+            # standard error.
+            w = 1.0 / (BOOST_STRIDES * 2.0 * n)
             self._r_mean += w * (r - self._r_mean)
             self._r_var += 0.5 * w * (r * r - self._r_var)
             z2 = self._r_mean ** 2 / (self._r_var * w / (2.0 - w) + 1e-12)
             boost = 1.0 + min(max(z2 - BOOST_FROM, 0.0), BOOST_MAX) * BOOST_GAIN
+            self.boost = boost
             self.f_hat *= 1.0 + c.frequency_gain * boost * n * r
             self._clamp()
         self._phi_t = t_k

@@ -75,7 +75,8 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     ``config.backlog`` s before it (taken at once, as the node's reader keeps them while the
     sync is off).  Returns arrays ``t`` (s), ``ref`` (n, 4 rad), ``meas``
     (n, 4 rad, what was replayed, before faults), ``phase``, ``omega`` (Hz), ``f_hat``
-    (the adapted frequency, Hz; NaN before the first), ``state``
+    (the adapted frequency, Hz; NaN before the first), ``boost`` (the factor on the
+    tracker's beta at the last event, ``PhaseSync.boost``), ``state``
     (index into ``cocpg_core.sync.STATES``), and ``events`` (rows: time, phase error,
     frequency estimate).  ``output_map``: default the node's, the harmonic map
     (``MapConfig()``); ``MapConfig(kind='paper')`` for the paper's.
@@ -91,7 +92,8 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     ps.event_phase = 0.0 if joint == 0 else 0.5
     n = int(round(duration * rate_hz))
     every = max(int(round(rate_hz / meas_rate_hz)), 1)
-    out = {k: np.zeros(n) for k in ('t', 'phase', 'omega', 'state', 'f_hat', 'limit_events')}
+    out = {k: np.zeros(n) for k in ('t', 'phase', 'omega', 'state', 'f_hat', 'boost',
+                                    'limit_events')}
     out['ref'], out['meas'] = np.zeros((n, 4)), np.zeros((n, 4))
     events: List[Tuple[float, float, float]] = []
     started = False
@@ -160,6 +162,7 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
         out['omega'][i] = ref.omega
         out['state'][i] = STATES.index(ps.state)
         out['f_hat'][i] = ps.f_hat or math.nan
+        out['boost'][i] = ps.boost
         out['limit_events'][i] = ref.limit_events
     out['events'] = np.array(events).reshape(-1, 3)
     return out

@@ -88,6 +88,26 @@ def test_stride_jitter_of_5_percent_stays_within_3_percent_at_the_heel_strikes(r
     assert res['limit_events_steady'] == 0, res
 
 
+def test_stride_jitter_does_not_raise_the_cadence_gain_a_speed_ramp_does(rec):
+    # The tracker's beta is raised (PhaseSync.boost) only for an innovation that persists
+    # over strides.  A jittered stride (+-5 %) pushes the innovations one way for its own
+    # length only: with the mean taken over one stride (until 2026-12-16) beta was raised
+    # 19-27 % of the time under this jitter (seeds 0-3), which spread omega; a ramp of
+    # speed pushes them one way for many strides and must still raise it.
+    def boosted(cond, seed=0):
+        t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **{**cond, 'seed': seed})
+        out = simulate(Replay(t_rec, angles, speeds_of(cond)), 24.0, sync_from=SYNC_FROM,
+                       start_phase=0.37)
+        b = out['boost'][out['t'] > SYNC_FROM + 6.0]
+        assert np.all(np.isfinite(b)) and b.min() >= 1.0 and b.max() <= 3.0 + 1e-9
+        return float(np.mean(b > 1.0)), float(b.mean())
+    for seed in (0, 2):
+        share, _ = boosted(CONDITIONS['jitter 5%'], seed)
+        assert share < 0.06, (seed, share)         # seen 0.000 and 0.019
+    share, mean = boosted(CONDITIONS['ramp 0.8->1.2'])
+    assert share > 0.4 and mean > 1.3, (share, mean)  # seen 0.62, 1.80
+
+
 def test_omega_stays_within_10_percent_of_the_cadence_estimate_once_locked(rec):
     cond = CONDITIONS['all at 1.2']
     t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
