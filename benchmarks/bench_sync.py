@@ -198,6 +198,7 @@ class Condition:
 
     def __init__(self, name, rec, cond, speed, seed):
         self.name = name
+        self.seed = seed
         cond = dict(cond)
         self.t, self.angles = M.degrade(rec.t, rec.angles, rec.contacts, seed=seed, **cond)
         self.contacts = rec.contacts
@@ -219,19 +220,25 @@ class Condition:
         return M.run_times(self.replay, M.heel_strikes(self.t, self.contacts), duration)
 
     def bag(self, folder, source):
-        """Write the condition as a bag, the ramp in its time axis; return the path and speed."""
+        """
+        Write the condition as a bag, the ramp in its time axis; return the path and speed.
+
+        One bag per condition and seed (its name says both): a repeat of the run, or the same
+        condition again, takes the bag already written.
+        """
         from cocpg_ros.gait_io import GaitRecording, write_bag
         if not self.modified:
             return source, self.speeds[0][1]
         t = self.t
-        speed = self.speeds[0][1]
+        speed = 1.0 if self.ramp else self.speeds[0][1]
+        path = os.path.join(folder, self.name.replace(' ', '_').replace('>', '').replace(
+            '%', 'pct').replace('+', 'p') + f'_seed{self.seed}')
+        if os.path.isdir(path):
+            return path, speed
         if self.ramp:  # run time at which the replay shows each sample
             grid = np.arange(0.0, 3.0 * t[-1], 1e-3)
             tau = np.array([self.replay.tau(x) for x in grid])
             t = np.interp(t, tau, grid)
-            speed = 1.0
-        path = os.path.join(folder, self.name.replace(' ', '_').replace('>', '').replace(
-            '%', 'pct').replace('+', 'p'))
         write_bag(GaitRecording(t=t - t[0], angles=self.angles, contacts=self.contacts,
                                 source=self.name), path)
         return path, speed

@@ -522,6 +522,27 @@ def test_bench_sync_offline_takes_every_sync_parameter_of_a_params_file():
     assert bench_sync.sync_overrides({'omega': 1.0}, SyncConfig) == {}
 
 
+def test_bench_sync_writes_one_bag_per_condition_and_seed(rec, tmp_path):
+    # bench_sync.py on real nodes with --repeats 2 (or --seeds 2) wrote the degraded bag
+    # again into the same folder and stopped at the second run ("exists already").
+    import sys
+    sys.path.insert(0, os.path.join(ROOT, 'benchmarks'))
+    try:
+        import bench_sync
+    finally:
+        sys.path.pop(0)
+    first = bench_sync.Condition('jitter 5%', rec, CONDITIONS['jitter 5%'], 1.0, 0)
+    path, speed = first.bag(str(tmp_path), GAITPRINT)
+    again, _ = bench_sync.Condition('jitter 5%', rec, CONDITIONS['jitter 5%'], 1.0, 0).bag(
+        str(tmp_path), GAITPRINT)
+    other, _ = bench_sync.Condition('jitter 5%', rec, CONDITIONS['jitter 5%'], 1.0, 1).bag(
+        str(tmp_path), GAITPRINT)
+    assert again == path and other != path and speed == 1.0
+    got, drawn = read_bag(path), read_bag(other)
+    assert np.allclose(got.t, first.t - first.t[0], atol=1e-6)
+    assert not np.allclose(got.t, drawn.t, atol=1e-3)  # the other seed's own warp
+
+
 def test_every_event_kind_of_both_hips_gets_its_place_in_the_stride(rec):
     # 16 kinds: the extremes, midline and flank crossings of both hips.  The crossing of the
     # flank after a maximum comes before the maximum is reported (at the next midline
