@@ -8,6 +8,7 @@ line, the params file at start, signals, clients in other processes.
 """
 
 import math
+import os
 import multiprocessing
 import threading
 import time
@@ -319,16 +320,21 @@ def test_the_stream_stayed_on_its_grid_through_the_commands(running):
 def test_two_generators_in_one_namespace_get_a_sync_reader_each():
     # The sync's hidden reader (kept for sync.backlog while the sync is off) is named after
     # its node: two generators side by side do not make two nodes of one name.
+    # In a namespace of the test's own: only these nodes are counted, not others that share
+    # the DDS domain (another test's, or a lab's).
+    ns = f'/two_generators_{os.getpid()}'
     ctx = Context()
     rclpy.init(context=ctx)
     nodes = []
     try:
-        nodes.append(CocpgNode(context=ctx))
-        nodes.append(CocpgNode(context=ctx, cli_args=['--ros-args', '-r', '__node:=cocpg_b']))
+        nodes.append(CocpgNode(context=ctx, cli_args=['--ros-args', '-r', f'__ns:={ns}']))
+        nodes.append(CocpgNode(context=ctx, cli_args=['--ros-args', '-r', '__node:=cocpg_b',
+                                                      '-r', f'__ns:={ns}']))
         assert [n.get_name() for n in nodes] == ['cocpg', 'cocpg_b']
         t_end = time.monotonic() + 5.0
         while time.monotonic() < t_end:
-            names = sorted(n for n, _ in nodes[0].get_node_names_and_namespaces())
+            names = sorted(n for n, space in nodes[0].get_node_names_and_namespaces()
+                           if space == ns)
             if '_cocpg_b_sync_reader' in names:
                 break
             time.sleep(0.05)
