@@ -8,8 +8,8 @@ line, the params file at start, signals, clients in other processes.
 """
 
 import math
-import os
 import multiprocessing
+import os
 import threading
 import time
 
