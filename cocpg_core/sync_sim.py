@@ -30,7 +30,10 @@ LOCK_TOLERANCE = 0.05  # strides: |phase error| within which a stride counts as 
 class Fault:
     """A fault on the measured stream from ``start`` for ``duration`` s (run time)."""
 
-    kind: str  # 'dropout', 'nan', 'frozen' or 'clock_back'
+    # 'dropout', 'nan', 'frozen', 'clock_back', or 'stall': the generator's process stalls
+    # (no sample, no measurement taken; it resumes from its state, behind the wearer by the
+    # stall, as the node's sample loop re-anchors its time base)
+    kind: str
     start: float
     duration: float = 0.0
 
@@ -100,9 +103,19 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     pending = None  # the backlog's steering, applied with the next measurement
     clock_shift = 0.0
     frozen_value = None
+    pos = None
     for i in range(n):
         t = i / rate_hz
         true = replay.angles(t)
+        if pos is not None and any(f.kind == 'stall' and f.start <= t < f.start + f.duration
+                                   for f in faults):
+            # Stalled: nothing is published or taken; the last reference is held.
+            out['t'][i], out['ref'][i], out['meas'][i] = t + 1.0 / rate_hz, pos, true
+            for k, v in (('phase', ref.phase), ('omega', ref.omega),
+                         ('state', STATES.index(ps.state)), ('f_hat', ps.f_hat or math.nan),
+                         ('boost', ps.boost), ('limit_events', ref.limit_events)):
+                out[k][i] = v
+            continue
         if sync and t >= sync_from and not started:
             ps.start()
             started = True

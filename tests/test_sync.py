@@ -182,6 +182,40 @@ def test_sync_beats_the_fixed_frequency_generator_on_rms(rec):
     assert abs(r_on['frequency_error_pct']) < 1.0 < abs(r_off['frequency_error_pct'])
 
 
+def test_after_a_stall_of_the_generator_it_catches_up_within_limits_and_relocks(rec):
+    # A stall of the node's process (0.3 s: nothing published, no measurement taken) leaves
+    # the generator behind the wearer by the stall; it resumes from its state, so the output
+    # has no jump, and the sync pays the lag back within +-10 % of the cadence.  Measured:
+    # errors at the hip maxima after the stall -19, -15, -6 % and then within 2 %; a 0.5 s
+    # stall takes five strides (-28, -33, -23, -13, -7 %).  (A stall is a measurement gap
+    # to the sync: it runs free, then re-locks through the bounded correction, without a
+    # re-phase: docs/RESULTS.md, "Runs spoiled by stalls".)
+    start, length = 14.0, 0.3
+    out = simulate(Replay(rec.t, rec.angles, [(0.0, 1.0)]), 24.0, sync_from=SYNC_FROM,
+                   start_phase=0.25, faults=[Fault('stall', start, length)])
+    before, after = out['t'] <= start, out['t'] > start + length + 1e-3
+    for part in (before, after):
+        _assert_within_limits({'ref': out['ref'][part]})
+    # Resumed where it stopped: the first sample after the stall is one step on.
+    i = np.flatnonzero(after)[0]
+    assert np.all(np.abs(out['ref'][i] - out['ref'][i - 1]) <= VMAX / RATE + 1e-9)
+    events, errs = _errors(out, 8.0)
+    base = np.median(errs[events < start])
+    late = (errs[events > start] - base)[:8]
+    assert np.abs(late[0]) > 0.1, late          # it was behind, and it shows
+    assert np.all(np.abs(late[3:]) <= 0.05), late  # within 5 % from the fourth maximum on
+    # The bound: +-10 % of the cadence estimate, which omega follows at sync.max_omega_rate
+    # (2 Hz/s: 10 ms for the largest step of the estimate here), so against the estimate
+    # of any of the last 10 ms.
+    f = out['f_hat']
+    hi, lo = f.copy(), f.copy()
+    for lag in range(1, 11):
+        hi[lag:] = np.maximum(hi[lag:], f[:-lag])
+        lo[lag:] = np.minimum(lo[lag:], f[:-lag])
+    om = out['omega'][after]
+    assert np.all(om <= 1.10 * hi[after] + 1e-9) and np.all(om >= 0.90 * lo[after] - 1e-9)
+
+
 @pytest.mark.parametrize('kind', ['dropout', 'nan', 'frozen', 'clock_back'])
 def test_a_measurement_fault_runs_free_at_the_adapted_frequency_and_relocks(rec, kind):
     fault = Fault(kind, 9.0, 0.0 if kind == 'clock_back' else 2.0)
