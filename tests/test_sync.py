@@ -42,6 +42,18 @@ def _assert_within_limits(out):
     assert np.all(np.abs(np.diff(vel, axis=0)) * RATE <= AMAX + 1e-6)
 
 
+def _estimate_window(f_hat, samples=10):
+    """
+    Return the cadence estimate's lowest and highest value over each sample's last ``samples``.
+
+    omega cannot jump: when the estimate moves, omega follows within a few samples at
+    sync.max_omega_rate, so its +-10 % band is held against the estimate of the last 10 ms.
+    """
+    w = np.lib.stride_tricks.sliding_window_view(
+        np.concatenate([np.repeat(f_hat[:1], samples - 1), f_hat]), samples)
+    return w.min(axis=1), w.max(axis=1)
+
+
 def _heel_figures(rec, t_rec, angles, speeds, duration, t_on=SYNC_FROM, steady_after=6.0,
                   **kw):
     """Run the sync on a (degraded) recording; return the run and its figures (heels)."""
@@ -204,14 +216,8 @@ def test_after_a_stall_of_the_generator_it_catches_up_within_limits_and_relocks(
     late = (errs[events > start] - base)[:8]
     assert np.abs(late[0]) > 0.1, late          # it was behind, and it shows
     assert np.all(np.abs(late[3:]) <= 0.05), late  # within 5 % from the fourth maximum on
-    # The bound: +-10 % of the cadence estimate, which omega follows at sync.max_omega_rate
-    # (2 Hz/s: 10 ms for the largest step of the estimate here), so against the estimate
-    # of any of the last 10 ms.
-    f = out['f_hat']
-    hi, lo = f.copy(), f.copy()
-    for lag in range(1, 11):
-        hi[lag:] = np.maximum(hi[lag:], f[:-lag])
-        lo[lag:] = np.minimum(lo[lag:], f[:-lag])
+    # The bound: +-10 % of the cadence estimate (of the last 10 ms).
+    lo, hi = _estimate_window(out['f_hat'])
     om = out['omega'][after]
     assert np.all(om <= 1.10 * hi[after] + 1e-9) and np.all(om >= 0.90 * lo[after] - 1e-9)
 
@@ -526,15 +532,12 @@ def test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estima
     omega, f_hat = out['omega'][m], out['f_hat'][m]
     ratio = omega / f_hat
     # From the user's omega the generator slews to the first estimate (sync.max_omega_rate);
-    # once within 10 % of it, it stays there.  (Omega cannot jump: when the estimate moves,
-    # it follows within a few samples at that rate, so it is held against the estimate of
-    # the last 10 ms.)
+    # once within 10 % of it, it stays there (against the estimate of the last 10 ms).
     near = np.flatnonzero(np.abs(ratio - 1.0) <= 0.10)
     assert near.size, (ratio.min(), ratio.max())
-    recent = np.lib.stride_tricks.sliding_window_view(
-        np.concatenate([np.repeat(f_hat[:1], 9), f_hat]), 10)[near[0]:]
+    lo, hi = _estimate_window(f_hat)
     omega = omega[near[0]:]
-    low, high = omega / recent.min(axis=1), omega / recent.max(axis=1)
+    low, high = omega / lo[near[0]:], omega / hi[near[0]:]
     assert low.min() >= 0.90 - 1e-9 and high.max() <= 1.10 + 1e-9, (low.min(), high.max())
     assert res['strides_to_lock'] is not None and res['strides_to_lock'] <= 5, res  # seen 4-5
 
