@@ -103,18 +103,25 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     pending = None  # the backlog's steering, applied with the next measurement
     clock_shift = 0.0
     frozen_value = None
+
+    def store(i, t, pos, true):
+        out['t'][i] = t + 1.0 / rate_hz
+        out['ref'][i] = pos
+        out['meas'][i] = true
+        out['phase'][i] = ref.phase
+        out['omega'][i] = ref.omega
+        out['state'][i] = STATES.index(ps.state)
+        out['f_hat'][i] = ps.f_hat or math.nan
+        out['boost'][i] = ps.boost
+        out['limit_events'][i] = ref.limit_events
+
     pos = None
     for i in range(n):
         t = i / rate_hz
         true = replay.angles(t)
         if pos is not None and any(f.kind == 'stall' and f.start <= t < f.start + f.duration
                                    for f in faults):
-            # Stalled: nothing is published or taken; the last reference is held.
-            out['t'][i], out['ref'][i], out['meas'][i] = t + 1.0 / rate_hz, pos, true
-            for k, v in (('phase', ref.phase), ('omega', ref.omega),
-                         ('state', STATES.index(ps.state)), ('f_hat', ps.f_hat or math.nan),
-                         ('boost', ps.boost), ('limit_events', ref.limit_events)):
-                out[k][i] = v
+            store(i, t, pos, true)  # stalled: nothing published or taken, the last held
             continue
         if sync and t >= sync_from and not started:
             ps.start()
@@ -168,15 +175,7 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
                                    ev.frequency_estimate or math.nan))
         pos, _ = ref.tick()
         history.record(t + 1.0 / rate_hz, ref.phase, ref.omega)
-        out['t'][i] = t + 1.0 / rate_hz
-        out['ref'][i] = pos
-        out['meas'][i] = true
-        out['phase'][i] = ref.phase
-        out['omega'][i] = ref.omega
-        out['state'][i] = STATES.index(ps.state)
-        out['f_hat'][i] = ps.f_hat or math.nan
-        out['boost'][i] = ps.boost
-        out['limit_events'][i] = ref.limit_events
+        store(i, t, pos, true)
     out['events'] = np.array(events).reshape(-1, 3)
     return out
 
