@@ -1,7 +1,7 @@
 """
 Measure the sync with the wearer on any recording and on degraded versions of it.
 
-For each condition (cocpg_core/sync_sim.py ``CONDITIONS``: replay speed 0.8 / 1.0 / 1.2; stride
+For each condition (cocpg_core/sim ``CONDITIONS``: replay speed 0.8 / 1.0 / 1.2; stride
 timing jittered by 5 % (each stride, heel strike to heel strike, time-warped by a factor
 uniform in 0.95..1.05); hip maxima flattened (the top 20 % of each hip's range at a tenth of
 its slope); 1 deg of white noise; the left leg offset by 10 deg; a speed ramp 0.8 -> 1.2 over
@@ -13,7 +13,7 @@ the diagnostics with an in-process rclpy node, restarts the replay (``/daq/resta
 answer gives the stamp of recording time 0), enables ``sync.enabled`` live at ``ENABLE_AT`` s
 (the generator has walked at its own omega from its own phase until then) and stops at
 ``--duration`` s.  A degraded recording is written as a bag in a temporary folder; the ramp is
-baked into its time axis.  Figures (cocpg_core/sync_sim.py ``sync_figures``), against the
+baked into its time axis.  Figures (cocpg_core/locking.py ``sync_figures``), against the
 right heel strikes of the recording (taken offline from it, mapped to run time by the replay;
 the sync never sees them):
 
@@ -26,7 +26,7 @@ the sync never sees them):
 - limit events of the reference in steady walking (the node's ``limit_events``);
 - RMS reference - measured (deg, all four joints) in steady walking.
 
-``--offline`` runs the same through cocpg_core/sync_sim.py (no ROS, deterministic);
+``--offline`` runs the same through cocpg_core/sim (no ROS, deterministic);
 ``--code DIR`` runs the nodes (or, offline, the simulator) from another checkout, to compare
 with an earlier sync; ``--heldout N`` (offline) adds the first N boys of
 /work/shared/gait-data/fda-children played as 40 strides each with 5 % jitter and 1 deg noise.
@@ -54,7 +54,7 @@ import time
 
 from bench_common import child_env, ROOT, stop
 
-from cocpg_core import sync_sim as M
+from cocpg_core import sim as M
 import numpy as np
 
 CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
@@ -190,7 +190,10 @@ def other_simulator(code):
     mod = importlib.util.module_from_spec(spec)
     sys.modules['other_cocpg_core'] = mod
     spec.loader.exec_module(mod)
-    return importlib.import_module('other_cocpg_core.sync_sim')
+    try:
+        return importlib.import_module('other_cocpg_core.sim')
+    except ImportError:  # a checkout from before the simulator was a package of its own
+        return importlib.import_module('other_cocpg_core.sync_sim')
 
 
 class Condition:
@@ -316,7 +319,7 @@ def sync_overrides(ros_parameters: dict, config_class) -> dict:
 
 
 def run_offline(cond, duration, params_file, code, output_map='harmonic'):
-    """Run the same through cocpg_core/sync_sim.py (no ROS), from ``--code`` if given."""
+    """Run the same through cocpg_core/sim (no ROS), from ``--code`` if given."""
     sim = other_simulator(code) if code else M
     params = None
     kw = {}
@@ -347,7 +350,7 @@ def run_offline(cond, duration, params_file, code, output_map='harmonic'):
 
 
 def figures(run, cond, duration):
-    """Return the figures of one run (cocpg_core.sync_sim.sync_figures) and the RMS."""
+    """Return the figures of one run (cocpg_core.locking.sync_figures) and the RMS."""
     t_on = run['t_on']
     res = M.sync_figures(run['t_ref'], run['ref'], cond.heel(duration + 5.0), cond.cadence,
                          run['t_omega'], run['omega'], t_on, t_on + STEADY_AFTER,

@@ -271,7 +271,7 @@ def top_centroid(coefficients: Sequence[float], share: float = 0.25,
     """
     Return the phase in [0, 1) of the centroid of the curve's top ``share`` of its range.
 
-    The same event as the sync's hip maximum (cocpg_core/sync.py, ``EXTREME_SHARE``): the
+    The same event as the sync's hip maximum (cocpg_core/sync/events.py, ``EXTREME_SHARE``): the
     part of the curve above its maximum minus ``share`` of its range, weighted by how far
     above, centred on the maximum (circular).  For a skewed top it differs from the maximum.
     """

@@ -3,7 +3,7 @@ Strides and peaks: the one toolkit every analysis, fit, evaluation and calibrati
 
 Gait phase 0 is the maximum flexion of the right hip (docs/MODEL.md): :func:`stride_starts`
 finds it in a sampled stream, :func:`refined_max` on the model's own cycle, and the sync
-(cocpg_core/sync.py) causally in the measured hip.  Around it:
+(cocpg_core/sync/events.py) causally in the measured hip.  Around it:
 
 - :func:`level_crossings`: where a sampled signal rises through a level (fractional sample
   indices), for clean signals such as the model's;

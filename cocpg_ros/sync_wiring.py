@@ -1,5 +1,5 @@
 """
-The node side of the sync with the wearer (cocpg_core/sync.py): parameters, topics, locking.
+The node side of the sync with the wearer (cocpg_core/sync/): parameters, topics, locking.
 
 With ``sync.enabled`` the node subscribes to the measured joint states (``/daq/joint_states``,
 remappable) and feeds the driving hip (``sync.joint``) and, with ``sync.both_hips``, the other

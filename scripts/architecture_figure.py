@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 BOXES = [
     ('bag (MCAP)', 'bags/, gait_io.py', 0.0, 0.72),
     ('daq_node', 'daq_node.py: pot + ADC model', 0.25, 0.72),
-    ('sync', 'sync.py (PhaseSync)\nsync_wiring.py', 0.5, 0.72),
+    ('sync', 'sync/ (PhaseSync)\nsync_wiring.py', 0.5, 0.72),
     ('generator', 'generator.py, model.py\nintegrate.py, cycle.py', 0.75, 0.72),
     ('reference pipeline', 'reference.py: sources,\nramps, cross-fades', 0.75, 0.30),
     ('output map', 'output_map.py', 0.5, 0.30),

@@ -2,9 +2,9 @@
 
 import time
 
+from cocpg_core.locking import hip_peaks, phase_errors, strides_to_lock
 from cocpg_core.reference import DEFAULT_LIMITS
 from cocpg_core.sync import STATES
-from cocpg_core.sync_sim import hip_peaks, phase_errors, strides_to_lock
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
@@ -22,7 +22,7 @@ def bench():
     """daq_node and cocpg_node (sync off at start) and a probe recording everything."""
     daq = start_node(module='cocpg_ros.daq_node')
     # The paper's output map: these tests read the generator's phase off the published right
-    # hip's maxima (sync_sim.hip_peaks), which needs a sharp hip peak; the population default
+    # hip's maxima (locking.hip_peaks), which needs a sharp hip peak; the population default
     # of the harmonic map has a broad, shouldered hip maximum (Schwartz et al. 2008) whose
     # parabola-timed peak wanders by several per cent of a stride (issue 11's report).
     gen = start_node('--params-file', CONFIG, '-p', 'output_map:=paper')

@@ -5,11 +5,11 @@ import os
 
 from cocpg_core.params import CocpgParams
 from cocpg_core.reference import DEFAULT_LIMITS, Reference
+from cocpg_core.sim import (add_noise, CONDITIONS, cycle_stream, degrade, Fault, flatten_maxima,
+                            heel_strikes, hip_peaks, phase_errors, read_fda_children, Replay,
+                            rp_speed, run_figures, run_times, simulate, speeds_of,
+                            stride_frequency, strides_to_lock, sync_figures)
 from cocpg_core.sync import HipEvents, KINDS, PhaseSync, STATES, SyncConfig, wrap
-from cocpg_core.sync_sim import (add_noise, CONDITIONS, cycle_stream, degrade, evaluate,
-                                 Fault, flatten_maxima, heel_strikes, hip_peaks, phase_errors,
-                                 read_fda_children, Replay, rp_speed, run_times, simulate,
-                                 speeds_of, stride_frequency, strides_to_lock, sync_figures)
 from cocpg_ros.gait_io import read_bag
 from conftest import ROOT
 import numpy as np
@@ -188,8 +188,8 @@ def test_sync_beats_the_fixed_frequency_generator_on_rms(rec):
     replay = Replay(rec.t, rec.angles, [(0.0, 1.2)])
     on = simulate(replay, 14.0, sync=True, sync_from=SYNC_FROM)
     off = simulate(replay, 14.0, sync=False)
-    r_on = evaluate(on['t'], on['ref'], on['t'], on['meas'], SYNC_FROM, 8.0)
-    r_off = evaluate(off['t'], off['ref'], off['t'], off['meas'], SYNC_FROM, 8.0)
+    r_on = run_figures(on['t'], on['ref'], on['t'], on['meas'], SYNC_FROM, 8.0)
+    r_off = run_figures(off['t'], off['ref'], off['t'], off['meas'], SYNC_FROM, 8.0)
     assert r_on['rms_deg'] < r_off['rms_deg'], (r_on, r_off)
     assert abs(r_on['frequency_error_pct']) < 1.0 < abs(r_off['frequency_error_pct'])
 
