@@ -22,7 +22,7 @@ share = os.path.join('share', package_name)
 setup(
     name=package_name,
     version='0.1.0',
-    packages=['cocpg_core', 'cocpg_ros'],
+    packages=['cocpg_core', 'cocpg_core.sim', 'cocpg_core.sync', 'cocpg_ros'],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         (share, ['package.xml']),
