@@ -12,6 +12,7 @@ import re
 import sys
 from typing import List, Optional, Sequence
 
+from cocpg_core.errors import CocpgError
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SPECS
 from cocpg_ros.params_file import load_map_config, load_model_parameters, ParamsFileError
 
@@ -25,7 +26,7 @@ _VALUE_OPTIONS = ('--initial-state', '--perturb', '--set', '--duration', '--rate
 _NUMBERISH = re.compile(r'^-[0-9.]')
 
 
-class UsageError(Exception):
+class UsageError(CocpgError):
     """A bad command-line argument; reported in one line, exit status 2."""
 
 

@@ -31,6 +31,7 @@ import time
 from typing import List, Optional
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
+from cocpg_core.errors import CocpgError
 from cocpg_core.limits import widenings
 from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
@@ -101,7 +102,7 @@ STANDING_TOLERANCE = 1e-9  # rad: the output is at the standing pose (and 1e-6 r
 SHUTDOWN_POLL_S = 0.1  # longest wait of shutdown_done() for the sample thread's answer (s)
 
 
-class ConfigError(ValueError):
+class ConfigError(CocpgError, ValueError):
     """A parameter value the node cannot start with; the message names it."""
 
 

@@ -15,6 +15,7 @@ import math
 import os
 from typing import Optional, Sequence, Tuple
 
+from cocpg_core.errors import CocpgError
 import numpy as np
 
 JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
@@ -28,7 +29,7 @@ OPENSIM_COLUMNS = ('hip_flexion_r', 'hip_flexion_l', 'knee_angle_r', 'knee_angle
 OPENSIM_SIGNS = (1.0, 1.0, -1.0, -1.0)  # OpenSim knee_angle < 0 is flexion
 
 
-class GaitDataError(ValueError):
+class GaitDataError(CocpgError, ValueError):
     """A recording or bag that cannot be used; the message names the file and the problem."""
 
 

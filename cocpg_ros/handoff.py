@@ -26,12 +26,14 @@ import threading
 import time
 from typing import Callable, Optional
 
+from cocpg_core.errors import CocpgError
+
 COMMAND_TIMEOUT_S = 2.0  # longest wait of call() for the sample thread (s)
 WAIT_SLICE_S = 0.05  # call() checks this often whether the sample thread still runs (s)
 WAITS_KEPT = 1000  # waits of call() kept for the figures (s)
 
 
-class HandoffTimeout(RuntimeError):
+class HandoffTimeout(CocpgError, RuntimeError):
     """The sample thread did not take a command in time; it was not run."""
 
 

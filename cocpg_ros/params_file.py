@@ -7,6 +7,7 @@ it with PyYAML so that they need no ROS installation.
 
 from typing import Dict
 
+from cocpg_core.errors import CocpgError
 from cocpg_core.map_params import COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import check_value as check_model_value, SPECS
 from cocpg_ros.node_params import check_value, names, NODE_NAME, ROS_PARAMETERS
@@ -17,7 +18,7 @@ import yaml
 NODE_ONLY_PARAMETERS = (names() - names(group='model')) | ROS_PARAMETERS
 
 
-class ParamsFileError(ValueError):
+class ParamsFileError(CocpgError, ValueError):
     """A params file that cannot be used; the message names the file and the problem."""
 
 

@@ -34,6 +34,8 @@ import threading
 import time
 from typing import Dict, Sequence
 
+from cocpg_core.errors import CocpgError
+
 DEFAULT_TOPICS = ('/cocpg/reference', '/cocpg/phase', '/daq/joint_states')
 DISCOVERY_PERIOD_S = 0.05  # a topic is subscribed within this long of being seen
 WRITE_PERIOD_S = 0.02  # the writer takes what is queued this often
@@ -65,7 +67,7 @@ def make_executor():
     return EventsExecutor()
 
 
-class RecorderError(Exception):
+class RecorderError(CocpgError):
     """A recording that cannot start; the message says why."""
 
 
@@ -300,7 +302,7 @@ def record(out: str, topics: Sequence[str], duration: float = 0.0,
     return 0
 
 
-class RecoverError(Exception):
+class RecoverError(CocpgError):
     """A bag that cannot be recovered; the message says why."""
 
 

@@ -110,3 +110,21 @@ def test_the_core_imports_without_ros():
                          text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
     assert len(mods) > 20  # the walk found the package
+
+
+def test_every_exception_of_the_package_derives_from_its_one_base():
+    # Control flow (a BaseException such as the signal handlers' StopRequested) aside.
+    import importlib
+    import inspect
+    from cocpg_core.errors import CocpgError
+    found = []
+    for package in PACKAGES:
+        for name in sorted(_modules(package)):
+            mod = importlib.import_module(name)
+            for obj in vars(mod).values():
+                if (inspect.isclass(obj) and issubclass(obj, Exception)
+                        and obj.__module__ == name):
+                    found.append(obj)
+    assert found, 'no exception classes found'
+    bad = [f'{c.__module__}.{c.__name__}' for c in found if not issubclass(c, CocpgError)]
+    assert not bad, bad
