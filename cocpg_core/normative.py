@@ -7,8 +7,8 @@ angles at five walking speeds (very slow ... very fast; gait-data/schwartz2008, 
 PROVENANCE.md).  Each speed group's curves are fitted by ``HARMONICS`` harmonics over the
 gait cycle and shifted so that phase 0 is the hip's maximum flexion (gait phase 0 of
 docs/MODEL.md); the result is the table in :mod:`cocpg_core.normative_table`
-(``scripts/build_normative.py`` writes it, tests/test_normative.py checks it against the
-data).
+(``scripts/build_normative.py`` writes it as plain rows, tests/test_harmonic.py checks it
+against the data).
 
 Cadence.  Schwartz et al. give the cadence of each group non-dimensionalised (Hof 1996):
 steps per second divided by ``sqrt(g / L_leg)``.  With an adult leg of ``LEG_LENGTH_M`` the
@@ -25,6 +25,7 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .normative_table import GROUPS as _TABLE_ROWS
 from .output_map import fit_curve, HARMONICS, peak_phase, rotate
 
 G = 9.81            # m/s^2
@@ -100,8 +101,7 @@ class PopulationDefault:
     def __init__(self, groups: Optional[Sequence[SpeedGroup]] = None,
                  leave_out: Optional[str] = None):
         if groups is None:
-            from .normative_table import GROUPS as TABLE
-            groups = TABLE
+            groups = [SpeedGroup(*row) for row in _TABLE_ROWS]
         groups = [g for g in groups if g.name != leave_out]
         if not groups:
             raise ValueError('the population default needs at least one speed group')

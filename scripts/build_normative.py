@@ -6,7 +6,7 @@ cocpg_core/normative.py for the method).  Run from the repository root::
 
     PYTHONPATH=. .venv/bin/python scripts/build_normative.py [GAIT_DATA_DIR]
 
-tests/test_normative.py checks that the written table equals what this builds.
+tests/test_harmonic.py checks that the written table equals what this builds.
 """
 
 import os
@@ -34,26 +34,26 @@ def render(groups) -> str:
         'Schwartz MH, Rozumalski A, Trost JP (2008), J Biomech 41(8):1639-1650: mean hip and',
         'knee flexion (deg) of typically developing children at five walking speeds, each fitted',
         'by harmonics with phase 0 at the hip maximum; stride frequency from the non-dimensional',
-        'cadence with a 0.9 m leg (cocpg_core/normative.py).  Do not edit by hand.',
+        'cadence with a 0.9 m leg (cocpg_core/normative.py).  Rows: name, stride frequency (Hz),',
+        'hip coefficients, knee coefficients; plain data, so that this module imports nothing.',
+        'Do not edit by hand.',
         '"""',
-        '',
-        'from .normative import SpeedGroup',
         '',
         'GROUPS = (',
     ]
     for g in groups:
-        lines.append(f'    SpeedGroup({g.name!r}, {g.frequency!r},')
+        lines.append(f'    ({g.name!r}, {g.frequency!r},')
         for what, c in (('hip', g.hip), ('knee', g.knee)):
-            lines.append(f'               {what}=(')
+            lines.append('     (')
             vals = [repr(round(v, 6)) for v in c]
-            row = '                   '
+            row = '         '
             for v in vals:
                 if len(row) + len(v) + 2 > 96:
                     lines.append(row.rstrip())
-                    row = '                   '
+                    row = '         '
                 row += v + ', '
             lines.append(row.rstrip())
-            lines.append('               ),' if what == 'hip' else '               )),')
+            lines.append('     ),' if what == 'hip' else '     )),')
     lines.append(')')
     return '\n'.join(lines) + '\n'
 

@@ -1,4 +1,4 @@
-"""The harmonic map in the reference, its population default and its fit (issue 11)."""
+"""The harmonic map in the reference, its population default and its fit."""
 
 import math
 import os
@@ -121,6 +121,16 @@ def test_the_shipped_table_is_what_the_data_gives():
         assert b.name == s.name and abs(b.frequency - s.frequency) < 1e-12
         np.testing.assert_allclose(b.hip, s.hip, atol=1e-6)
         np.testing.assert_allclose(b.knee, s.knee, atol=1e-6)
+
+
+def test_the_table_module_imports_nothing_so_normative_and_it_form_no_cycle():
+    import ast
+    path = os.path.join(ROOT, 'cocpg_core', 'normative_table.py')
+    with open(path, encoding='utf-8') as f:
+        tree = ast.parse(f.read())
+    imports = [n for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))]
+    assert imports == [], [ast.dump(n) for n in imports]
+    assert population().groups[0].name == 'VerySlow'
 
 
 @needs_data
