@@ -1,5 +1,8 @@
 """
-Helpers shared by the benchmarks: child processes, their CPU time, and table cells.
+Helpers shared by the benchmarks: child processes, streams recorded, table cells.
+
+Progress lines, child processes and their CPU time, a subscriber that records streams, an
+earlier version of a file from git, and table cells.
 
 Imported by the scripts in this folder as ``bench_common`` (the script's folder is on
 ``sys.path`` when it runs).
@@ -9,6 +12,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 
@@ -19,6 +23,13 @@ STOP_TIMEOUT_S = 10.0     # SIGINT, then kill after this long
 
 def _say(msg):
     print(msg, file=sys.stderr, flush=True)
+
+
+def progress_printer(tag):
+    """Return a function that prints ``[tag HH:MM:SS] msg`` on stderr, flushed."""
+    def progress(msg):
+        print(f'[{tag} {time.strftime("%H:%M:%S")}] {msg}', file=sys.stderr, flush=True)
+    return progress
 
 
 def child_env():
@@ -84,6 +95,27 @@ def stop(proc, name, sig=signal.SIGINT, timeout=STOP_TIMEOUT_S, say=None):
             proc.wait()
 
 
+def file_from_git(commit, path):
+    """
+    Return the text of ``path`` (relative to the repository root) at ``commit``, from git.
+
+    For a baseline that is an earlier version of the code: taken at run time, so that no
+    frozen copy is kept.  Exits with a message that says what is needed when the repository
+    is not a git checkout, git is missing or the commit is not there.
+    """
+    try:
+        done = subprocess.run(['git', '-C', ROOT, 'show', f'{commit}:{path}'],
+                              capture_output=True, text=True, check=False)
+    except OSError as e:
+        raise SystemExit(f'the baseline is {path} of commit {commit}, read with git at run time: '
+                         f'git is needed on PATH ({e})') from e
+    if done.returncode != 0:
+        raise SystemExit(f'the baseline is {path} of commit {commit}, read with git at run time: '
+                         f'{ROOT} must be a git checkout that has that commit '
+                         f'(git says: {done.stderr.strip()})')
+    return done.stdout
+
+
 def tail(path, n=15):
     """
     Return the last ``n`` lines of a text file.
@@ -106,6 +138,119 @@ def tail(path, n=15):
             return ''.join(f.readlines()[-n:])
     except OSError:
         return ''
+
+
+# Row labels of the stream and diagnostics metrics (stream_metrics, diag_metrics) that
+# every node benchmark prints the same way: (label, metric, format).
+DELAY_ROWS = [
+    ('Receive delay p50 (us)', 'delay_p50', '.0f'),
+    ('Receive delay p99 (us)', 'delay_p99', '.0f'),
+    ('Receive delay max (us)', 'delay_max', '.0f'),
+    ('Receive delays > 1 ms', 'delay_over_1ms', 'd'),
+]
+LATENESS_ROWS = [
+    ('Diagnostics messages in window', 'diag_n', 'd'),
+    ('Node lateness p50, median over messages (us)', 'late_p50', '.0f'),
+    ('Node lateness p99, median over messages (us)', 'late_p99', '.0f'),
+    ('Node lateness p99, worst message (us)', 'late_p99_worst', '.0f'),
+]
+
+
+def record_streams(out_dir, node_name, streams, diag_keys, diag_match, depth):
+    """
+    Subscribe to ``streams`` and ``/diagnostics`` until SIGINT, then save what came as .npy.
+
+    Parameters
+    ----------
+    out_dir : str
+        Existing directory for ``<name>.npy`` per stream and ``diag.npy``; ``ready`` is
+        created there when the first message of the first stream arrives.
+    node_name : str
+        Name of the subscribing node.
+    streams : sequence of (name, message type, topic, stamped)
+        A stamped stream is saved as int64 rows (header stamp ns, receive ns from
+        ``time.time_ns()``), another as the receive times alone.
+    diag_keys : sequence of str
+        The diagnostics values kept: one float64 row per status (receive time s, then
+        these values, NaN where missing).
+    diag_match : callable
+        ``diag_match(status, values)``: whether a status (``values`` its dict) is kept.
+    depth : int
+        Depth of the streams' reliable subscriptions.
+
+    Returns
+    -------
+    int
+        Exit status, 0.
+
+    """
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    rclpy.init()
+    node = Node(node_name)
+    got = {name: [] for name, _, _, _ in streams}
+    diag = []
+    ready_path = os.path.join(out_dir, 'ready')
+    first = streams[0][0]
+
+    def taker(name, stamped):
+        rows = got[name]
+
+        def on_msg(msg):
+            t = time.time_ns()
+            if name == first and not rows:
+                open(ready_path, 'w').close()
+            if stamped:
+                rows.append((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, t))
+            else:
+                rows.append(t)
+        return on_msg
+
+    def on_diag(msg):
+        t = time.time()
+        for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
+            if diag_match(status, values):
+                diag.append([t] + [float(values.get(k, 'nan')) for k in diag_keys])
+
+    qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+    for name, msg_type, topic, stamped in streams:
+        node.create_subscription(msg_type, topic, taker(name, stamped), qos)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for name, _, _, stamped in streams:
+            a = np.array(got[name], dtype=np.int64)
+            np.save(os.path.join(out_dir, f'{name}.npy'), a.reshape(-1, 2) if stamped else a)
+        np.save(os.path.join(out_dir, 'diag.npy'),
+                np.array(diag, dtype=np.float64).reshape(-1, 1 + len(diag_keys)))
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def metric_cell(m, label, key, spec):
+    """
+    Return the table cell of one metric row: ``fmt(m[key], spec)``, or a composite row.
+
+    The composite rows (``key`` None) that every node benchmark has: "Unique ..." (unique /
+    expected stamps) and the re-anchors / loop errors (a dash without diagnostics).
+    """
+    if key is not None:
+        return fmt(m[key], spec)
+    if label.startswith('Unique'):
+        return f'{m["unique"]} / {m["expected"]}'
+    if m['reanchors'] is None:
+        return '-'
+    return f'{m["reanchors"]} / {m["loop_errors"]}'
 
 
 def fmt(value, spec):

@@ -33,6 +33,7 @@ import statistics
 import sys
 import time
 
+import bench_common
 from cocpg_core.cycle import locked_cycle, rhs
 from cocpg_core.generator import Generator
 from cocpg_core.integrate import make_rk4_step, plain_rk4_step
@@ -53,17 +54,7 @@ DOP_TOLS = [10.0 ** -e for e in range(4, 13)]  # 1e-4 ... 1e-12, loosest first
 TARGET_US = 5.0            # target cost of one step (us, median)
 
 
-def progress(msg):
-    """
-    Print a progress line to stderr.
-
-    Parameters
-    ----------
-    msg : str
-        The line to print.
-
-    """
-    print(f'[bench_core] {msg}', file=sys.stderr, flush=True)
+progress = bench_common.progress_printer('bench_core')
 
 
 def timed(fn, repeats):

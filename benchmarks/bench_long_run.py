@@ -1,5 +1,5 @@
 """
-The long run of issue 7: generator, DAQ and recorder together at 1 kHz for 10 minutes.
+The long run: generator, DAQ and recorder together at 1 kHz for 10 minutes.
 
 ``cocpg_node`` (``config/cocpg.yaml``), ``daq_node`` (the shipped GaitPrint bag) and
 ``cocpg record`` (``/cocpg/reference``, ``/cocpg/phase``, ``/daq/joint_states``) run as

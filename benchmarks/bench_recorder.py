@@ -1,11 +1,13 @@
 """
-Benchmark ``cocpg record`` against today's recorder: loss, CPU, writer backlog, stop, pick-up.
+Benchmark ``cocpg record`` against an earlier recorder: loss, CPU, writer backlog, stop, pick-up.
 
 In one run, alternating the two recorders trial by trial (the order flips every repeat):
 
 - the **candidate**, ``python -m cocpg_ros.cli record`` (= ``cocpg record``), and
-- the **baseline**, ``benchmarks/recorder_baseline.py``: a copy of the recorder as it was
-  before issue 16 (a ``SingleThreadedExecutor``, ``queue.Queue``, discovery every 0.5 s).
+- the **baseline**, ``cocpg_ros/recorder.py`` of commit ``BASELINE_COMMIT`` (a
+  ``SingleThreadedExecutor`` with a callback per message, ``queue.Queue``, discovery every
+  0.5 s), taken from git at run time (so the benchmark needs a git checkout with that commit)
+  and run as a script from a temporary folder.
 
 Each trial: a publisher (this script, ``--role publisher``, its own process) offers three
 ``sensor_msgs/JointState`` topics (4 joints, reliable, depth 1000); the recorder is started
@@ -25,7 +27,7 @@ for the acknowledgements and exits.  1 s later the recorder gets SIGINT.  Measur
   one started while the publisher runs: from the recorder's ``recording TOPIC`` line to that
   topic's first message, and from the start of the process to the line.
 
-Targets (issue 16): lossless at 9000 msg/s (3 x 3000), CPU at 3000 msg/s (3 x 1000) <= 0.5 of
+Targets: lossless at 9000 msg/s (3 x 3000), CPU at 3000 msg/s (3 x 1000) <= 0.5 of
 the baseline's, backlog under the flush interval (1 s), stop <= 2 s after SIGINT, pick-up
 <= 0.5 s.  Exit status 0 if all are met.
 
@@ -51,7 +53,19 @@ import numpy as np
 
 ROOT = bench_common.ROOT
 TOPICS = ('/bench/rec_a', '/bench/rec_b', '/bench/rec_c')
-BASELINE = os.path.join(ROOT, 'benchmarks', 'recorder_baseline.py')
+BASELINE_COMMIT = 'bbcfbdc'
+BASELINE_MAIN = """
+
+if __name__ == '__main__':
+    import argparse
+    parser = argparse.ArgumentParser(description='the baseline recorder')
+    parser.add_argument('-o', '--output', required=True)
+    parser.add_argument('topics', nargs='*')
+    parser.add_argument('--flush-interval', type=float, default=FLUSH_INTERVAL_S)
+    a = parser.parse_args()
+    sys.exit(record(a.output, a.topics, 0.0, a.flush_interval))
+"""
+BASELINE = None  # the baseline script's path, written by write_baseline()
 READY_TIMEOUT_S = 30.0
 TARGET_LOSSLESS_RATE = 3000  # per topic, 9000 msg/s in all
 TARGET_CPU_RATIO = 0.5
@@ -144,6 +158,15 @@ class Lines:
                 return hit
             time.sleep(0.01)
         return self.find(prefix)
+
+
+def write_baseline(folder):
+    """Write the baseline recorder (from git) into ``folder`` as a script; return its path."""
+    path = os.path.join(folder, f'recorder_{BASELINE_COMMIT}.py')
+    text = bench_common.file_from_git(BASELINE_COMMIT, 'cocpg_ros/recorder.py')
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write(text + BASELINE_MAIN)
+    return path
 
 
 def recorder_cmd(kind, out):
@@ -335,6 +358,8 @@ def main(argv=None):
         return 2
     tmp = a.keep or tempfile.mkdtemp(prefix='bench_recorder_')
     os.makedirs(tmp, exist_ok=True)
+    global BASELINE
+    BASELINE = write_baseline(tmp)
     load = os.getloadavg()
     progress(f'bench_recorder: {a.repeats} repeats x {a.rates} msg/s per topic, '
              f'{a.duration:g} s each; load {load[0]:.2f}; files in {tmp}')

@@ -58,11 +58,9 @@ import time
 
 import bench_common
 from bench_common import child_env, cpu_seconds, diag_metrics, fmt, stream_metrics, tail
-from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.utilities import get_rmw_implementation_identifier
@@ -92,17 +90,7 @@ DIAG_KEYS = ('tick_lateness_p50_us', 'tick_lateness_p99_us', 'tick_lateness_max_
 DEMO_RATE = 3000          # messages/s the closed-loop demo records
 
 
-def progress(msg):
-    """
-    Print a progress line to stderr.
-
-    Parameters
-    ----------
-    msg : str
-        The line to print.
-
-    """
-    print(f'[bench_replay {time.strftime("%H:%M:%S")}] {msg}', file=sys.stderr, flush=True)
+progress = bench_common.progress_printer('bench_replay')
 
 
 def stop(proc, name, *args, **kwargs):
@@ -114,66 +102,18 @@ def stop(proc, name, *args, **kwargs):
 
 def run_subscriber(out_dir):
     """
-    Record stamps and receive times of the DAQ's topics and diagnostics until SIGINT.
+    Record the DAQ's topics and diagnostics until SIGINT (``bench_common.record_streams``).
 
-    Writes ``joint.npy`` (int64, one row per ``/daq/joint_states`` message: stamp ns, receive
-    ns from ``time.time_ns()``), ``contact.npy`` (int64, receive ns of each
-    ``/daq/heel_contact`` message) and ``diag.npy`` (float64, one row per diagnostics message
-    of the daq node: receive time s, then the values named in ``DIAG_KEYS``) to ``out_dir``,
-    and creates ``out_dir/ready`` when the first joint message arrives.
-
-    Parameters
-    ----------
-    out_dir : str
-        Existing directory for the output files.
-
-    Returns
-    -------
-    int
-        Exit status, 0.
-
+    Writes ``joint.npy`` (stamp ns, receive ns of each ``/daq/joint_states`` message),
+    ``contact.npy`` (receive ns of each ``/daq/heel_contact`` message) and ``diag.npy`` (the
+    daq node's ``DIAG_KEYS``) to ``out_dir``; ``out_dir/ready`` marks the first message.
     """
-    rclpy.init()
-    node = Node('bench_replay_subscriber')
-    stamps, recv, contact, diag = [], [], [], []
-    ready_path = os.path.join(out_dir, 'ready')
-
-    def on_joint(msg):
-        t = time.time_ns()
-        if not recv:
-            open(ready_path, 'w').close()
-        stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
-        recv.append(t)
-
-    def on_contact(msg):
-        contact.append(time.time_ns())
-
-    def on_diag(msg):
-        t = time.time()
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            if status.hardware_id == DAQ_HARDWARE_ID and all(k in values for k in DIAG_KEYS):
-                diag.append([t] + [float(values[k]) for k in DIAG_KEYS])
-
-    qos = QoSProfile(depth=DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-    node.create_subscription(JointState, DAQ_TOPIC, on_joint, qos)
-    node.create_subscription(UInt8MultiArray, CONTACT_TOPIC, on_contact, qos)
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        np.save(os.path.join(out_dir, 'joint.npy'),
-                np.array([stamps, recv], dtype=np.int64).reshape(2, -1).T)
-        np.save(os.path.join(out_dir, 'contact.npy'), np.array(contact, dtype=np.int64))
-        np.save(os.path.join(out_dir, 'diag.npy'),
-                np.array(diag, dtype=np.float64).reshape(-1, 1 + len(DIAG_KEYS)))
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return bench_common.record_streams(
+        out_dir, 'bench_replay_subscriber',
+        [('joint', JointState, DAQ_TOPIC, True),
+         ('contact', UInt8MultiArray, CONTACT_TOPIC, False)],
+        DIAG_KEYS, lambda status, values: (status.hardware_id == DAQ_HARDWARE_ID
+                                           and all(k in values for k in DIAG_KEYS)), DEPTH)
 
 
 # -- publisher role (recorder load) --------------------------------------------------------
@@ -405,15 +345,9 @@ DAQ_ROWS = [
     ('Duplicate stamps', 'duplicates', 'd'),
     ('Stamps off the grid', 'off_grid', 'd'),
     ('Received per second, /daq/heel_contact (Hz)', 'contact_rate', '.2f'),
-    ('Receive delay p50 (us)', 'delay_p50', '.0f'),
-    ('Receive delay p99 (us)', 'delay_p99', '.0f'),
-    ('Receive delay max (us)', 'delay_max', '.0f'),
-    ('Receive delays > 1 ms', 'delay_over_1ms', 'd'),
+    *bench_common.DELAY_ROWS,
     ('Longest gap between receptions (ms)', 'max_gap_ms', '.2f'),
-    ('Diagnostics messages in window', 'diag_n', 'd'),
-    ('Node lateness p50, median over messages (us)', 'late_p50', '.0f'),
-    ('Node lateness p99, median over messages (us)', 'late_p99', '.0f'),
-    ('Node lateness p99, worst message (us)', 'late_p99_worst', '.0f'),
+    *bench_common.LATENESS_ROWS,
     ('Node lateness max, max over messages (us)', 'late_max', '.0f'),
     ('Clock re-anchors / loop errors (node)', None, None),
     ('CPU of daq_node (% of one core)', 'cpu', '.1f'),
@@ -421,34 +355,7 @@ DAQ_ROWS = [
 ]
 
 
-def daq_cell(m, label, key, spec):
-    """
-    Return the table cell of one DAQ metric row.
-
-    Parameters
-    ----------
-    m : dict
-        Metrics from ``analyse_daq``.
-    label : str
-        Row label (selects the composite rows).
-    key : str or None
-        Metric name, None for a composite row.
-    spec : str or None
-        Format specification.
-
-    Returns
-    -------
-    str
-        The cell text.
-
-    """
-    if key is not None:
-        return fmt(m[key], spec)
-    if label.startswith('Unique'):
-        return f'{m["unique"]} / {m["expected"]}'
-    if m['reanchors'] is None:
-        return '-'
-    return f'{m["reanchors"]} / {m["loop_errors"]}'
+daq_cell = bench_common.metric_cell
 
 
 # -- part 2: the recorder ------------------------------------------------------------------
@@ -634,20 +541,7 @@ def rec_cell(m, key, spec):
 
 
 def main(argv=None):
-    """
-    Parse the command line and run the role it names (by default the whole benchmark).
-
-    Parameters
-    ----------
-    argv : list of str or None
-        Arguments; None for ``sys.argv[1:]``.
-
-    Returns
-    -------
-    int
-        Exit status.
-
-    """
+    """Run the role ``argv`` names (by default the whole benchmark); return the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--duration', type=float, default=30.0,
                         help='measured window of the DAQ replay (s), default 30')

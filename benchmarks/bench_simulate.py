@@ -9,7 +9,7 @@ Benchmark ``cocpg simulate`` end to end against a naive pure-Python RK4 of the m
   same model step (``h = omega * T_cycle / rate``) and the same number of samples, per step.
 
 The two alternate, ``--repeats`` times each (the order flips every repeat); the figure is the
-ratio of the medians.  Target (issue 16): ratio <= 1.2.  Exit status 0 if met.
+ratio of the medians.  Target: ratio <= 1.2.  Exit status 0 if met.
 
 Run from the repository root (about 30 s at the defaults)::
 

@@ -1,7 +1,7 @@
 """
 Which output map the reference uses, and the harmonic map's coefficients: validated.
 
-``output_map`` is ``'harmonic'`` (the default since issue 11) or ``'paper'`` (Eqs. 21-27,
+``output_map`` is ``'harmonic'`` (the default) or ``'paper'`` (Eqs. 21-27,
 the model parameters d11, d22, p1, p3, theta and the per-leg trims).  The harmonic map is
 four coefficient arrays ``[c0, a1, b1, ..., aK, bK]`` (deg; right hip, left hip, right knee,
 left knee, each over its own leg's phase; :mod:`cocpg_core.output_map`) that hold at the

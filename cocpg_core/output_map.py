@@ -11,7 +11,7 @@ or p3 plus the per-leg trim).
 (the reference pipeline, once per sample, where numpy's overhead would cost more than the
 map) and arrays of states (fitting, plots, the simulator).
 
-The harmonic map (:func:`harmonic_angles`, the node's default since issue 11) reads each
+The harmonic map (:func:`harmonic_angles`, the node's default) reads each
 joint from its leg oscillator's phase and radius on the locked cycle; see below.
 """
 

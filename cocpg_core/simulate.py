@@ -75,8 +75,8 @@ def simulate(params: CocpgParams, duration: float, rate_hz: float,
     pulses = sorted((float(tp), check_state(d, 'perturbation')) for tp, d in perturbations)
     t = np.arange(n) / gen.rate_hz
     report = max(n // 10, 1) if progress and n > 200000 else 0
-    # Generator.step's integration, inlined (issue 16: a third of the per-sample cost was
-    # the call and the gait-phase counter, which a simulation does not output): the same
+    # Generator.step's integration, inlined (a third of the per-sample cost is the call and
+    # the gait-phase counter, which a simulation does not output): the same
     # guarded RK4 step, sub-steps, fault and guard counting, so the states are the node's
     # bit for bit (tests/test_model.py::test_simulate_steps_exactly_as_the_generator).
     step, h, substeps = gen._step, gen.h, gen.substeps

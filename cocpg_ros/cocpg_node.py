@@ -68,7 +68,7 @@ SHUTDOWN_REST_POSE = 1e-5
 SHUTDOWN_REST_SPEED = 1e-3
 
 
-# The output map's parameters (issue 11) are rows of the table (group 'map'): all live;
+# The output map's parameters are rows of the table (group 'map'): all live;
 # coefficients, cadence and follow_cadence ramp in over transition_time, a switch of
 # output_map cross-fades the two maps' outputs; a change is refused with the reason when a
 # coefficient array is malformed or its curve (at any omega) leaves position_limits; a later
@@ -92,7 +92,7 @@ def _map_config(value, changes: dict, limits) -> MapConfig:
     return cfg
 
 
-# start_pose and allow_widening_limits (issue 14) are rows of the table; both read-only:
+# start_pose and allow_widening_limits are rows of the table; both read-only:
 # they decide what may happen live, so nothing live may change them.
 LIMIT_NAMES = ('position_limits', 'max_velocity', 'max_acceleration')
 START_ALIGN_S = 0.5  # s: how long a start may wait for the latest measurement to arrive
@@ -144,7 +144,7 @@ class CocpgNode(Node):
         # parameters compare with, whether or not the sample thread has applied it yet.
         self._accepted = cfg
         self._sync = SyncWiring(self, self._commands, self._ref, cfg['sync'])
-        # Publishing (issue 14): samples go out only while _publishing; a node that wants to
+        # Publishing: samples go out only while _publishing; a node that wants to
         # publish (not managed, or active) and has no start pose yet waits for one.
         self._start = StartPose(self, self.joint_names, cfg['start_pose'])
         self._walk_on_start = bool(self.get_parameter('start_enabled').value)
@@ -508,7 +508,7 @@ class CocpgNode(Node):
                     zip(ref.position, ref.standing_pose))
             and max(abs(v) for v in ref.velocity) < SHUTDOWN_REST_SPEED)
 
-    # -- start and stop (issue 14) ---------------------------------------------------------
+    # -- start and stop ----------------------------------------------------------------------
 
     def blend_to_standing(self) -> float:
         """
@@ -665,7 +665,7 @@ class CocpgNode(Node):
     # -- diagnostics -----------------------------------------------------------------------
 
     def _listening(self) -> bool:
-        """Return whether the start pose's measurements are needed now (issue 14)."""
+        """Return whether the start pose's measurements are needed now."""
         return self._want_publishing and not self._publishing
 
     def _publish_diagnostics(self):
@@ -695,7 +695,7 @@ class CocpgNode(Node):
         elif loop_problems:
             level = max(level, loop_level)
             message = '; '.join([message] + loop_problems)
-        if not self._publishing:  # issue 14: not started, waiting or inactive
+        if not self._publishing:  # not started, waiting or inactive
             if self._start_problem:
                 level, message = DiagnosticStatus.ERROR, f'not publishing: {self._start_problem}'
             else:

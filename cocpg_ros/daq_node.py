@@ -159,7 +159,7 @@ class DaqNode(Node):
         self._t = self.rec.t
         self._rad = rad
         self._contacts = self.rec.contacts
-        # The sample path works on plain Python lists (issue 16): a numpy call on 4 numbers
+        # The sample path works on plain Python lists: a numpy call on 4 numbers
         # costs more than the arithmetic.
         self._t_list = self._t.tolist()
         self._rad_rows = [tuple(r) for r in rad.tolist()]

@@ -1,5 +1,5 @@
 """
-Where the reference starts (issue 14): the standing pose, or the wearer's measured pose.
+Where the reference starts: the standing pose, or the wearer's measured pose.
 
 ``start_pose: measured`` subscribes to the measured joint states (``/daq/joint_states``, the
 topic the sync reads, remappable the same way) while the node does not publish, and keeps

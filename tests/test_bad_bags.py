@@ -1,5 +1,5 @@
 """
-Bad bags, for read_bag and for daq_node (issue 7): a clear error, never a hang or a trace.
+Bad bags, for read_bag and for daq_node: a clear error, never a hang or a trace.
 
 Truncated at many points, empty, corrupt bytes (seeded), the wrong message type, missing
 joints, stamps that go back or repeat, non-finite angles, no messages, and the unfinished

@@ -1,5 +1,5 @@
 """
-The envelope over DDS (issue 14): live changes of the limits may only narrow them.
+The envelope over DDS: live changes of the limits may only narrow them.
 
 ``position_limits``, ``max_velocity`` and ``max_acceleration`` set live to anything wider
 than in force are refused with the reason and change nothing; a narrowing below the current

@@ -3,8 +3,8 @@ Evaluation metrics on cases with known answers, the batched cycles, the baseline
 
 The fit's tests generate gait with the model itself and fit it back.  What is identifiable
 from a steady gait is the joint-angle output; inside the model, a, b, c, sigma and k trade
-off against each other and against d11 (docs/RESULTS.md, "What the fit can recover"), so
-their tolerances are loose where the output's are tight.
+off against each other and against d11 (docs/RESULTS.md, "How the fit works, and what it
+can recover"), so their tolerances are loose where the output's are tight.
 """
 
 from cocpg_core import analysis

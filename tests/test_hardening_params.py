@@ -1,5 +1,5 @@
 """
-Parameter fuzzing of cocpg_node from two client processes at once (issue 7).
+Parameter fuzzing of cocpg_node from two client processes at once.
 
 Two processes (``tests/fuzz_client.py params``, seeds ``SEED`` and ``SEED + 1``) send
 ``COUNT`` random parameter requests each while the node runs; every sample it publishes
@@ -133,7 +133,7 @@ def test_two_fuzzing_clients_get_reasons_and_the_stream_stays_safe(node, tmp_pat
         kinds[key] = kinds.get(key, 0) + 1
     print(f'{accepted} accepted, {len(rejected)} rejected; reasons: '
           + '; '.join(f'{k!r} x{n}' for k, n in sorted(kinds.items(), key=lambda x: -x[1])))
-    # Limits: narrowings taken (and braked into), widenings refused as such (issue 14).
+    # Limits: narrowings taken (and braked into), widenings refused as such.
     limits = ('position_limits', 'max_velocity', 'max_acceleration')
     narrowed = [p for log in logs for e in log if e['kind'] == 'set'
                 for p, r in zip(e['params'], e['results'])

@@ -1,5 +1,5 @@
 """
-Service abuse of cocpg_node from two client processes at once (issue 7).
+Service abuse of cocpg_node from two client processes at once.
 
 Two processes (``tests/fuzz_client.py services``, seeds ``SEED`` and ``SEED + 1``) call
 ``~/perturb``, ``~/reset_phase`` and ``~/enable`` in all 24 orders of the four calls and in

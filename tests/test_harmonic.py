@@ -139,7 +139,7 @@ def test_default_against_a_left_out_speed_group(group):
     """
     The default, built without one speed group, at that group's cadence against its curves.
 
-    Within 5 deg RMS for hip and knee, peak knee speed within 20 % (issue 11).
+    Within 5 deg RMS for hip and knee, peak knee speed within 20 %.
     """
     data = _schwartz()
     groups = build_groups(data)

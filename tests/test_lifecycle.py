@@ -1,5 +1,5 @@
 """
-cocpg_lifecycle_node over DDS (issue 14): it publishes only while active.
+cocpg_lifecycle_node over DDS: it publishes only while active.
 
 unconfigured -> configure -> activate (blends in from the start pose) -> ``~/enable`` ->
 deactivate (blends to standing, then stops) -> activate -> shutdown (blends out, stops);

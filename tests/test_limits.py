@@ -94,7 +94,7 @@ def test_braking_speed_stops_within_the_distance_at_the_acceleration(d, a):
     assert covered == pytest.approx(d, abs=1e-12)
 
 
-# -- limits narrowed below the motion: braking into them (issue 14) --------------------------
+# -- limits narrowed below the motion: braking into them ----------------------------------
 
 WIDE = Limits(lower=(-1.0,) * 4, upper=(1.0,) * 4, max_velocity=(6.0,) * 4,
               max_acceleration=(150.0,) * 4)

@@ -1,4 +1,4 @@
-"""cocpg_node's output map parameters, live over DDS: ramps, cross-fade, refusals (issue 11)."""
+"""cocpg_node's output map parameters, live over DDS: ramps, cross-fade, refusals."""
 
 import time
 
@@ -17,7 +17,7 @@ TRANSITION_S = 1.0  # transition_time of config/cocpg.yaml: the blend-in at star
 @pytest.fixture(scope='module')
 def node():
     """One generator process with the shipped params file (output_map: harmonic)."""
-    # allow_widening_limits: the narrowing test puts the limits back afterwards (issue 14's
+    # allow_widening_limits: the narrowing test puts the limits back afterwards (the
     # envelope refuses that widening live otherwise).
     proc = start_node('--params-file', CONFIG, '-p', 'allow_widening_limits:=true')
     probe = Probe()

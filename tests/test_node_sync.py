@@ -24,7 +24,7 @@ def bench():
     # The paper's output map: these tests read the generator's phase off the published right
     # hip's maxima (sync_sim.hip_peaks), which needs a sharp hip peak; the population default
     # of the harmonic map has a broad, shouldered hip maximum (Schwartz et al. 2008) whose
-    # parabola-timed peak wanders by several per cent of a stride (issue 11's report).
+    # parabola-timed peak wanders by several per cent of a stride.
     gen = start_node('--params-file', CONFIG, '-p', 'output_map:=paper')
     probe = Probe('probe_sync')
     rec = {'ref': probe.record(JointState, '/cocpg/reference', joint_state, depth=5000),
@@ -160,8 +160,8 @@ def test_dropout_nan_frozen_and_clock_reset_run_free_then_relock_without_jump(be
     f_hat = _last_sync(bench)[1]
     time.sleep(1.0)
     # The last adapted frequency, plus what is left of the phase correction: within the
-    # bounded correction (sync.max_phase_correction, 10 %); seen up to 7.6 % on the merged
-    # code 1 s after a dropout (issue 12 open: the old contract was the frequency alone).
+    # bounded correction (sync.max_phase_correction, 10 %); seen up to 7.6 % 1 s after a
+    # dropout.
     assert abs(_last_sync(bench)[0] - f_hat) <= 0.101 * f_hat
     assert abs(omega_free - f_hat) < 0.3 * f_hat
     probe.wait_for(lambda: _last_diag(bench)[2].get('sync_state') == 'free', 3.0,

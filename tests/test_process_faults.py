@@ -1,5 +1,5 @@
 """
-Process faults while recording (issue 7): the generator and the recorder killed.
+Process faults while recording: the generator and the recorder killed.
 
 The generator is killed (SIGKILL) and restarted while the recorder records; the recorder is
 killed with SIGKILL.

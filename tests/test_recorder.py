@@ -131,7 +131,7 @@ def test_three_1khz_streams_are_recorded_whole_and_the_writer_keeps_up(tmp_path)
     wrote = [line for line in rest.splitlines() if line.startswith('wrote')][0]
     assert f'wrote {out}: {3 * sent} messages' in wrote
     # The writer's largest backlog stays under the flush interval (1 s), so a SIGKILL loses
-    # at most about 1 s; SIGINT stops the recorder within 2 s (issue 16).
+    # at most about 1 s; SIGINT stops the recorder within 2 s.
     assert backlog_of(wrote) < 1.0, wrote
     assert stop_s < 2.0
     for topic in TOPICS3:

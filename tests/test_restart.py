@@ -1,4 +1,4 @@
-"""Reference.restart without ROS (issue 14): start from a given pose at zero speed, no jump."""
+"""Reference.restart without ROS: start from a given pose at zero speed, no jump."""
 
 from cocpg_core.params import CocpgParams
 from cocpg_core.reference import Reference

@@ -1,5 +1,5 @@
 """
-Stopping by signal, with real processes (issues 14 and 15): Ctrl-C and SIGTERM end cleanly.
+Stopping by signal, with real processes: Ctrl-C and SIGTERM end cleanly.
 
 A terminal's Ctrl-C is a SIGINT to the whole process group (the node, its calibration
 worker, multiprocessing's resource tracker); under ``ros2 launch`` launch sends the node a

@@ -14,7 +14,7 @@ import pytest
 
 
 def reference_run(params, duration, rate_hz, initial_state=None, perturbations=()):
-    """Simulate with Generator.step per sample, as simulate did before issue 16."""
+    """Simulate with Generator.step per sample: the reference simulate must match."""
     gen = Generator(params, rate_hz, state=initial_state)
     n = int(round(duration * gen.rate_hz)) + 1
     pulses = sorted((float(tp), check_state(d, 'perturbation')) for tp, d in perturbations)

@@ -1,5 +1,5 @@
 """
-cocpg_node with ``start_pose: measured`` beside a running replay (issue 14), real processes.
+cocpg_node with ``start_pose: measured`` beside a running replay, real processes.
 
 Without a measurement the node publishes nothing, says why (log once, /diagnostics ERROR)
 and refuses the commands; a measurement arriving starts it at the measured pose at zero

@@ -90,7 +90,7 @@ def test_stride_jitter_of_5_percent_stays_within_3_percent_at_the_heel_strikes(r
     cond = CONDITIONS['jitter 5%']
     t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
     out, res = _heel_figures(rec, t_rec, angles, speeds_of(cond), 24.0, start_phase=0.37)
-    assert res['heel_phase_rms_pct'] <= 3.0, res   # seen 2.4 % (2.6 % with the old gains)
+    assert res['heel_phase_rms_pct'] <= 3.0, res   # seen 2.4 %
     assert res['omega_sd_pct'] <= 3.5, res         # seen 3.3 % (the wearer's own: 2.9 %)
     # Against the mean cadence: the estimate follows each stride (+-5 % here) and omega
     # stays within 10 % of the estimate (the test below), so it may pass 1.10 of the mean
@@ -103,9 +103,9 @@ def test_stride_jitter_of_5_percent_stays_within_3_percent_at_the_heel_strikes(r
 def test_stride_jitter_does_not_raise_the_cadence_gain_a_speed_ramp_does(rec):
     # The tracker's beta is raised (PhaseSync.boost) only for an innovation that persists
     # over strides.  A jittered stride (+-5 %) pushes the innovations one way for its own
-    # length only: with the mean taken over one stride (until 2026-12-16) beta was raised
-    # 19-27 % of the time under this jitter (seeds 0-3), which spread omega; a ramp of
-    # speed pushes them one way for many strides and must still raise it.
+    # length only, so it must hardly raise beta (a mean over one stride raised it 19-27 % of
+    # the time under this jitter, seeds 0-3, and spread omega); a ramp of speed pushes them
+    # one way for many strides and must still raise it.
     def boosted(cond, seed=0):
         t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **{**cond, 'seed': seed})
         out = simulate(Replay(t_rec, angles, speeds_of(cond)), 24.0, sync_from=SYNC_FROM,
@@ -201,7 +201,7 @@ def test_after_a_stall_of_the_generator_it_catches_up_within_limits_and_relocks(
     # errors at the hip maxima after the stall -19, -15, -6 % and then within 2 %; a 0.5 s
     # stall takes five strides (-28, -33, -23, -13, -7 %).  (A stall is a measurement gap
     # to the sync: it runs free, then re-locks through the bounded correction, without a
-    # re-phase: docs/RESULTS.md, "Runs spoiled by stalls".)
+    # re-phase: docs/RESULTS.md, "After a stall of the generator".)
     start, length = 14.0, 0.3
     out = simulate(Replay(rec.t, rec.angles, [(0.0, 1.0)]), 24.0, sync_from=SYNC_FROM,
                    start_phase=0.25, faults=[Fault('stall', start, length)])
@@ -428,9 +428,9 @@ def test_rephase_shifts_the_phase_by_a_cross_fade_and_keeps_a_fault():
 @pytest.mark.parametrize('speed', [0.8, 1.2])
 def test_steady_walking_under_sync_with_the_harmonic_map_makes_no_limit_event(rec, speed):
     # The harmonic curves follow the cadence estimate through a smooth lag, not the
-    # steering's omega: a kink of omega (its slew starting or stopping at each event) was an
-    # acceleration spike of the hips (up to 3500 rad/s^2 against the 150 allowed; 500-1200
-    # limit events in 14 s of steady walking before).
+    # steering's omega: a kink of omega (its slew starting or stopping at each event) taken
+    # straight into the shape is an acceleration spike of the hips (up to 3500 rad/s^2
+    # against the 150 allowed; 500-1200 limit events in 14 s of steady walking).
     out = simulate(Replay(rec.t, rec.angles, [(0.0, speed)]), 24.0, sync_from=SYNC_FROM)
     t, le = out['t'], out['limit_events']
     assert le[-1] - le[np.searchsorted(t, 10.0)] == 0
@@ -521,8 +521,8 @@ def test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estima
     # The user's omega (0.9 Hz) is 27 % above the wearer's cadence at 0.8 and 16 % below it
     # at 1.2.  Before the first measured period the first hip maximum can only re-phase on
     # that guess; the cadence then measured allows one more re-phase, and meanwhile the
-    # generator runs at the estimate: never more than 10 % below or above it (it used to
-    # wait at half speed, sync.acquire_slowdown 0.5).
+    # generator runs at the estimate: never more than 10 % below or above it (not waiting
+    # at half speed, as sync.acquire_slowdown 0.5 would).
     # No backlog (sync.backlog 0, or a DAQ started after enabling): the events come live.
     cond = CONDITIONS[f'speed {speed}']
     t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
