@@ -1,4 +1,4 @@
-"""The harmonic map in the reference, its population default and its fit (issue 11)."""
+"""The harmonic map in the reference, its population default and its fit."""
 
 import math
 import os
@@ -123,13 +123,23 @@ def test_the_shipped_table_is_what_the_data_gives():
         np.testing.assert_allclose(b.knee, s.knee, atol=1e-6)
 
 
+def test_the_table_module_imports_nothing_so_normative_and_it_form_no_cycle():
+    import ast
+    path = os.path.join(ROOT, 'cocpg_core', 'normative_table.py')
+    with open(path, encoding='utf-8') as f:
+        tree = ast.parse(f.read())
+    imports = [n for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))]
+    assert imports == [], [ast.dump(n) for n in imports]
+    assert population().groups[0].name == 'VerySlow'
+
+
 @needs_data
 @pytest.mark.parametrize('group', ['Slow', 'Free', 'Fast'])
 def test_default_against_a_left_out_speed_group(group):
     """
     The default, built without one speed group, at that group's cadence against its curves.
 
-    Within 5 deg RMS for hip and knee, peak knee speed within 20 % (issue 11).
+    Within 5 deg RMS for hip and knee, peak knee speed within 20 %.
     """
     data = _schwartz()
     groups = build_groups(data)
