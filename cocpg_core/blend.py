@@ -16,8 +16,9 @@ omega and for each source's angles, and the blend for the weights.
 import math
 from typing import List, Optional
 
+from . import knobs
 from .map_params import effective, MapConfig
-from .output_map import harmonic_angles, paper_angles, polar_table, top_centroid
+from .output_map import paper_angles, polar_table, top_centroid
 from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
 
 MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta') + GAIN_NAMES + OFFSET_NAMES
@@ -173,6 +174,11 @@ def _hmap_state(cfg: MapConfig):
     return (1.0 if cfg.harmonic else 0.0, cfg.base(), cfg.follow_cadence)
 
 
+def _knob_state(cfg: MapConfig):
+    """Return ``(Basis, hip landmarks)`` of the knobs on a map with a departure (knobs.py)."""
+    return knobs.basis(cfg.departure), knobs.landmarks(cfg.coefficients)
+
+
 class Ramps:
     """
     omega and the output map in force, and their ramps (one :meth:`advance` per sample).
@@ -198,6 +204,13 @@ class Ramps:
         self.ticks = self.length = 0
         self.hmap = self.hmap_to = _hmap_state(output_map)
         self.hmap_from = self.hmap
+        # The knobs on the harmonic map (knobs.py): the departure's basis and the hips'
+        # landmarks of the map ramped from and to; their factors and warps in force.
+        self._params = params  # a departure for a map given without one: these, with the
+        #                        map's values in force (Reference gives its maps one)
+        self.knobs_to = self.knobs_from = _knob_state(output_map.with_departure(params))
+        self._knob_s = 1.0
+        self._knobs_changed()
         self._hcoef_omega = None
         # The cadence the harmonic curves follow: omega (under the sync its cadence
         # estimate, the steering's base) through two first-order lags of CADENCE_TAU_S
@@ -223,8 +236,12 @@ class Ramps:
         self.ticks, self.length = 0, ticks
         if map_to is not None:
             self.map_to = dict(map_to)
+        self.knobs_from = self._knobs_now()
+        self._knob_s = 0.0
         if output_map is not None:
             self.hmap_to = _hmap_state(output_map)
+            self.knobs_to = _knob_state(output_map.with_departure(self._params.replace(
+                **{n: self.map_to[n] for n in MAP_NAMES})))
 
     def steer(self, base, debt, omega_min, omega_max, max_rate, max_offset) -> None:
         """Let the sync steer omega from now on (:class:`OmegaSteer`; ValueError if bad)."""
@@ -255,8 +272,12 @@ class Ramps:
             s = smootherstep(u)
             for n in MAP_NAMES:
                 self.map[n] = self.map_from[n] + (self.map_to[n] - self.map_from[n]) * s
+            if s >= 1.0:
+                self.map = dict(self.map_to)  # the targets exactly (a + (b - a) may not be b)
             self._map_changed()
             self.hmap = self._blend_hmap(s)
+            self._knob_s = s
+            self._knobs_changed()
             self._hcoef_omega = None
             self._event_cache = None
         if self.steering is not None:  # the sync owns omega; the output map still ramps
@@ -274,24 +295,64 @@ class Ramps:
             self.hcoef = effective(self.hmap[1], self.hmap[2], c[1])
             self._hcoef_omega = c[1]
 
-    def hip_event_phase(self, joint: int) -> Optional[float]:
+    def hip_event_phase(self, joint: int, cycle=None) -> Optional[float]:
         """
         Return the gait phase of the output's hip event for the sync, or None (paper map).
 
         The harmonic map's hip curves need not peak where the gait's phase says the hip
         is at its maximum, and a skewed top moves the sync's event (the centroid of the top
         quarter) off the peak: this is that event's phase of hip ``joint`` (0 right, 1
-        left) on the curve in force (cached until cadence moves by 1 mHz or the map ramps).
-        With the paper's map (or mostly it, in a cross-fade) the gait phase 0 (right) and
-        0.5 (left) are the hips' maxima: None.
+        left) on the curve in force, read at the knobs' warped phase on ``cycle`` (the
+        gait's locked cycle; None: no warp) (cached until cadence moves by 1 mHz, the map
+        ramps or the cycle changes).  With the paper's map (or mostly it, in a cross-fade)
+        the gait phase 0 (right) and 0.5 (left) are the hips' maxima: None.
         """
         if self.hmap[0] < 0.5:
             return None
-        key = (joint, round(self.cadence[1], 3))
+        w = None if cycle is None else self._warps(cycle)[joint]
+        key = (joint, round(self.cadence[1], 3), w)
         if self._event_cache is None or self._event_cache[0] != key:
             coef = effective(self.hmap[1], self.hmap[2], key[1])[joint]
-            self._event_cache = (key, top_centroid(coef))
+            read = None if w is None else (lambda ph: knobs.warp_array(ph, *w))
+            self._event_cache = (key, top_centroid(coef, read=read))
         return self._event_cache[1]
+
+    def _knobs_now(self):
+        """Return what the knobs act from now: ``(Basis, landmarks)``, or a blend's."""
+        if self._knob_s >= 1.0 or self.knobs_from is self.knobs_to:
+            return self.knobs_to
+        return ('blend', self._factors, self._marks, self._share)
+
+    def _knobs_changed(self) -> None:
+        """Recompute the knobs' factors, landmarks and departure share in force."""
+        s = self._knob_s
+        kt = self.knobs_to
+        ft, mt, st = self._knob_parts(kt)
+        if s < 1.0 and self.knobs_from is not kt:
+            ff, mf, sf = self._knob_parts(self.knobs_from)
+            ft = (tuple(a + (b - a) * s for a, b in zip(ff[0], ft[0])),
+                  tuple(a + (b - a) * s for a, b in zip(ff[1], ft[1])))
+            mt = (knobs.circular_mix(mf[0], mt[0], s), mf[1] + (mt[1] - mf[1]) * s,
+                  knobs.circular_mix(mf[2], mt[2], s), mf[3] + (mt[3] - mf[3]) * s)
+            st = sf + (st - sf) * s
+        self._factors, self._marks, self._share = ft, mt, st
+        self._warp_cache = {}
+
+    def _knob_parts(self, state):
+        if state[0] == 'blend':  # a blend frozen where a new ramp began
+            return state[1], state[2], state[3]
+        basis, marks = state
+        return basis.factors(self.map), marks, basis.share
+
+    def _warps(self, cycle):
+        """Return both legs' warps on ``cycle`` with the knobs in force (cached)."""
+        hit = self._warp_cache.get(id(cycle))
+        if hit is None or hit[0] is not cycle:
+            hit = (cycle, knobs.warps_for(cycle, self._share, self._marks))
+            if len(self._warp_cache) > 8:
+                self._warp_cache.clear()
+            self._warp_cache[id(cycle)] = hit
+        return hit[1]
 
     def _blend_hmap(self, s: float):
         (w0, b0, f0), (w1, b1, f1) = self.hmap_from, self.hmap_to
@@ -316,12 +377,14 @@ class Ramps:
         x1, x2, x3, x4 = gen.state
         mix = self.hmap[0]
         if mix >= 1.0:
-            return harmonic_angles(x1, x2, x3, x4, polar_table(gen.cycle), self.hcoef)
+            return knobs.knob_angles(x1, x2, x3, x4, polar_table(gen.cycle), self.hcoef,
+                                     self._factors, self._warps(gen.cycle))
         m = self.map
         paper = paper_angles(x1, x2, x3, x4, m['d11'], m['d22'], m['theta'], self._gains,
                              self._offsets)
         if mix <= 0.0:
             return paper
         # Cross-fade of a switch between the maps (smootherstep weight).
-        h = harmonic_angles(x1, x2, x3, x4, polar_table(gen.cycle), self.hcoef)
+        h = knobs.knob_angles(x1, x2, x3, x4, polar_table(gen.cycle), self.hcoef,
+                              self._factors, self._warps(gen.cycle))
         return tuple(p + mix * (q - p) for p, q in zip(paper, h))

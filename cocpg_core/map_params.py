@@ -12,9 +12,14 @@ population's change with speed (:mod:`cocpg_core.normative`) is added:
 
 with ``N`` the normative coefficients.  The defaults are the normative curves at 0.9 Hz
 with ``follow_cadence = 1``: the population default at every cadence.
+
+``departure`` is the model parameters at which the coefficients hold (None: those in force
+when the map is given, :meth:`MapConfig.with_departure`); from there d11, d22, p1, p3, the
+per-leg trims and the shape act on the curves as on the paper's map
+(:mod:`cocpg_core.knobs`).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import List, Optional, Sequence, Tuple
 
@@ -22,6 +27,7 @@ import numpy as np
 
 from .normative import PopulationDefault
 from .output_map import COEFFICIENT_LIMIT, curve, MAX_HARMONICS
+from .params import CocpgParams
 
 OUTPUT_MAPS = ('harmonic', 'paper')
 JOINTS = ('right_hip', 'left_hip', 'right_knee', 'left_knee')
@@ -29,6 +35,7 @@ COEFFICIENT_NAMES = tuple(f'harmonic.{j}' for j in JOINTS)
 CADENCE_RANGE = (0.1, 3.0)   # Hz, as omega's
 FOLLOW_RANGE = (0.0, 1.0)
 DEFAULT_CADENCE = 0.9        # Hz: the default omega
+DEPARTURE_OMEGA = 0.9        # Hz: omega of every departure (it plays no part there)
 CHECK_POINTS = 400           # phases at which a curve is checked against the limits
 
 _POPULATION: Optional[PopulationDefault] = None
@@ -75,8 +82,12 @@ class MapConfig:
     coefficients: Tuple[Tuple[float, ...], ...] = None
     cadence: float = DEFAULT_CADENCE
     follow_cadence: float = 1.0
+    departure: Optional[CocpgParams] = None
 
     def __post_init__(self):
+        if self.departure is not None and not isinstance(self.departure, CocpgParams):
+            raise TypeError(f'departure must be CocpgParams or None, got '
+                            f'{type(self.departure).__name__}')
         if self.kind not in OUTPUT_MAPS:
             raise ValueError(f'output_map must be one of {", ".join(OUTPUT_MAPS)}, got '
                              f'{self.kind!r}')
@@ -95,6 +106,12 @@ class MapConfig:
                                  f'{unit}')
         object.__setattr__(self, 'cadence', float(self.cadence))
         object.__setattr__(self, 'follow_cadence', float(self.follow_cadence))
+
+    def with_departure(self, params: CocpgParams) -> 'MapConfig':
+        """Return this map with its departure at ``params`` (omega aside) if it has none."""
+        if self.departure is not None:
+            return self
+        return replace(self, departure=params.replace(omega=DEPARTURE_OMEGA))
 
     @property
     def harmonic(self) -> bool:
@@ -142,9 +159,13 @@ def effective(base: Sequence[Sequence[float]], follow: float, omega: float):
     return out
 
 
-def curve_extremes(config: MapConfig) -> List[Tuple[float, float, float, float]]:
+def curve_extremes(config: MapConfig, factors=None) -> List[Tuple[float, float, float, float]]:
     """
     Return per joint ``(min deg, its omega, max deg, its omega)`` of the curve on the cycle.
+
+    ``factors``: the knobs' swing factors and offsets per joint
+    (:meth:`cocpg_core.knobs.Basis.factors`; None: at the departure).  The knobs' warp of
+    the phase moves where the curve is read, never its extremes.
 
     The coefficients are piecewise linear in omega (between the speed groups, constant
     beyond), so every phase's extremes over omega lie at the groups' frequencies or at
@@ -161,6 +182,8 @@ def curve_extremes(config: MapConfig) -> List[Tuple[float, float, float, float]]
         hi = (-math.inf, 0.0)
         for w, coef in zip(omegas, per):
             v = curve(coef[j], ph)
+            if factors is not None:
+                v = coef[j][0] + factors[1][j] + factors[0][j] * (v - coef[j][0])
             lo = min(lo, (float(v.min()), w))
             hi = max(hi, (float(v.max()), w))
         out.append((lo[0], lo[1], hi[0], hi[1]))
@@ -168,19 +191,27 @@ def curve_extremes(config: MapConfig) -> List[Tuple[float, float, float, float]]
 
 
 def check_within_limits(config: MapConfig, lower_deg: Sequence[float],
-                        upper_deg: Sequence[float]) -> None:
-    """Raise ValueError if a harmonic curve leaves the position limits (deg) at any omega."""
+                        upper_deg: Sequence[float], factors=None) -> None:
+    """
+    Raise ValueError if a harmonic curve leaves the position limits (deg) at any omega.
+
+    ``factors`` as for :func:`curve_extremes`: the curves with the knobs in force.
+    """
     if not config.harmonic:
         return
-    for j, (lo, w_lo, hi, w_hi) in enumerate(curve_extremes(config)):
+    knobs = ''
+    if factors is not None and any(factors[0][j] != 1.0 or factors[1][j] != 0.0
+                                   for j in range(4)):
+        knobs = ' with the knobs in force (d11, d22, p1, p3, the per-leg gains and offsets)'
+    for j, (lo, w_lo, hi, w_hi) in enumerate(curve_extremes(config, factors)):
         if lo < lower_deg[j]:
-            raise ValueError(f'{COEFFICIENT_NAMES[j]}: the curve reaches {lo:.2f} deg (at omega '
-                             f'{w_lo:.3g} Hz), below the lower position limit of {JOINTS[j]} '
-                             f'({lower_deg[j]:.2f} deg)')
+            raise ValueError(f'{COEFFICIENT_NAMES[j]}: the curve{knobs} reaches {lo:.2f} deg (at '
+                             f'omega {w_lo:.3g} Hz), below the lower position limit of '
+                             f'{JOINTS[j]} ({lower_deg[j]:.2f} deg)')
         if hi > upper_deg[j]:
-            raise ValueError(f'{COEFFICIENT_NAMES[j]}: the curve reaches {hi:.2f} deg (at omega '
-                             f'{w_hi:.3g} Hz), above the upper position limit of {JOINTS[j]} '
-                             f'({upper_deg[j]:.2f} deg)')
+            raise ValueError(f'{COEFFICIENT_NAMES[j]}: the curve{knobs} reaches {hi:.2f} deg (at '
+                             f'omega {w_hi:.3g} Hz), above the upper position limit of '
+                             f'{JOINTS[j]} ({upper_deg[j]:.2f} deg)')
 
 
 def largest_follow(config: MapConfig, lower_deg: Sequence[float],

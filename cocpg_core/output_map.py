@@ -11,7 +11,7 @@ or p3 plus the per-leg trim).
 (the reference pipeline, once per sample, where numpy's overhead would cost more than the
 map) and arrays of states (fitting, plots, the simulator).
 
-The harmonic map (:func:`harmonic_angles`, the node's default since issue 11) reads each
+The harmonic map (:func:`harmonic_angles`, the node's default) reads each
 joint from its leg oscillator's phase and radius on the locked cycle; see below.
 """
 
@@ -267,16 +267,18 @@ def peak_phase(coefficients: Sequence[float], points: int = 4000) -> float:
 
 
 def top_centroid(coefficients: Sequence[float], share: float = 0.25,
-                 points: int = 1000) -> float:
+                 points: int = 1000, read=None) -> float:
     """
     Return the phase in [0, 1) of the centroid of the curve's top ``share`` of its range.
 
     The same event as the sync's hip maximum (cocpg_core/sync.py, ``EXTREME_SHARE``): the
     part of the curve above its maximum minus ``share`` of its range, weighted by how far
     above, centred on the maximum (circular).  For a skewed top it differs from the maximum.
+    ``read``: the phase at which the curve is read at each phase (arrays; the knobs' warp,
+    cocpg_core/knobs.py), None for the phase itself.
     """
     ph = np.arange(points) / points
-    v = curve(coefficients, ph)
+    v = curve(coefficients, ph if read is None else read(ph))
     i = int(np.argmax(v))
     level = v[i] - share * (v[i] - v.min())
     w = np.clip(v - level, 0.0, None)

@@ -12,7 +12,9 @@ deterministic and testable offline.  One :meth:`Reference.tick` per sample:
    no transition jumps.
 2. Ramps (:class:`~cocpg_core.blend.Ramps`).  omega ramps linearly (the phase stays
    continuous: only the speed along the cycle changes); the output map (d11, d22, p1, p3,
-   theta and the per-leg gains and offsets) ramps with the smootherstep.
+   theta and the per-leg gains and offsets) ramps with the smootherstep.  On the harmonic
+   map these knobs act from the map's departure (:mod:`cocpg_core.knobs`); a new shape
+   (b) is a new source, whose curves are read at its own warped phase.
 3. Limits.  The blended target goes through the :class:`~cocpg_core.limits.Limiter`
    (per joint: position limits, then a velocity and an acceleration bound).  A sample that
    is not finite is never passed on: the last safe output is held and the reference
@@ -82,7 +84,9 @@ class Reference:
         # The stages: sources and their cross-fades, the ramps of omega and of the map
         # (cocpg_core/blend.py), the limiter (cocpg_core/limits.py).
         self._blend = SourceBlend(None)  # starts at the standing pose
-        self.output_map = MapConfig(kind='paper') if output_map is None else output_map
+        output_map = MapConfig(kind='paper') if output_map is None else output_map
+        # The coefficients hold at the parameters in force when the map is given.
+        self.output_map = output_map.with_departure(params)
         self._ramps = Ramps(params, self.output_map, self.dt)
         self.limiter = Limiter(limits, self.dt, [v * DEG for v in self.standing_pose])
         self.enabled = False
@@ -136,6 +140,7 @@ class Reference:
         """
         if not isinstance(output_map, MapConfig):
             raise TypeError(f'output_map must be a MapConfig, got {type(output_map).__name__}')
+        output_map = output_map.with_departure(self.params)
         if output_map == self.output_map:
             return
         self.output_map = output_map
@@ -196,7 +201,7 @@ class Reference:
 
         See :meth:`cocpg_core.blend.Ramps.hip_event_phase`.
         """
-        return self._ramps.hip_event_phase(joint)
+        return self._ramps.hip_event_phase(joint, self._gait.cycle)
 
     def perturb(self, delta: Sequence[float]) -> None:
         """

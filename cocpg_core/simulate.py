@@ -64,7 +64,8 @@ def simulate(params: CocpgParams, duration: float, rate_hz: float,
         Print progress to stderr for long runs.
     output_map : MapConfig, optional
         The output map of ``angles``; default the paper's (``joint_angles``).  The harmonic
-        one is evaluated from the states with its curves at ``params.omega``.
+        one is evaluated from the states with its curves at ``params.omega`` and the knobs
+        of ``params`` acting from its departure (none: ``params``, cocpg_core/knobs.py).
 
     """
     if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
@@ -111,9 +112,12 @@ def simulate(params: CocpgParams, duration: float, rate_hz: float,
             print(f'simulated {t[i]:.1f} of {duration:g} s', file=sys.stderr, flush=True)
     states = np.array(states, dtype=float).reshape(n, 4)
     if output_map is not None and output_map.harmonic:
-        from .output_map import harmonic_angles_array, polar_table
-        angles = harmonic_angles_array(states, polar_table(gen.cycle),
-                                       output_map.at(params.omega))
+        from .knobs import knob_angles_array, map_knobs
+        from .output_map import polar_table
+        output_map = output_map.with_departure(params)
+        factors, warps = map_knobs(output_map, params)
+        angles = knob_angles_array(states, polar_table(gen.cycle),
+                                   output_map.at(params.omega), factors, warps)
     else:
         angles = joint_angles(states.T, params).T
     return Simulation(params=params, t=t, states=states, angles=angles,

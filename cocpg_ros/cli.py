@@ -116,8 +116,15 @@ def build_params(params_file: Optional[str], sets: Sequence[str]) -> CocpgParams
 
 
 def build_map(params_file: Optional[str], sets: Sequence[str], kind: Optional[str]):
-    """Return the output map from defaults, the params file, ``--set`` and ``--output-map``."""
+    """
+    Return the output map from defaults, the params file, ``--set`` and ``--output-map``.
+
+    Its departure is the model parameters of the params file (else the defaults), as the
+    node's at start: ``--set`` of d11, d22, p1, p3, a trim or b then acts on the harmonic
+    map's curves as it would live.
+    """
     from cocpg_core.map_params import MapConfig
+    departure = build_params(params_file, [])
     try:
         cfg = load_map_config(params_file) if params_file else MapConfig()
     except ParamsFileError as e:
@@ -135,7 +142,7 @@ def build_map(params_file: Optional[str], sets: Sequence[str], kind: Optional[st
     try:
         return MapConfig(**{'kind': cfg.kind, 'coefficients': cfg.coefficients,
                             'cadence': cfg.cadence, 'follow_cadence': cfg.follow_cadence,
-                            **changes})
+                            **changes}).with_departure(departure)
     except ValueError as e:
         raise UsageError(str(e)) from None
 
