@@ -316,10 +316,7 @@ def warps_for(cycle, share_departure: float, marks: Sequence[float]):
 
 
 def map_knobs(config, params: CocpgParams):
-    """
-    Return ``(factors, warps)`` of a harmonic :class:`MapConfig` with a departure at
-    ``params`` on the locked cycle of ``params``' shape.
-    """
+    """Return ``(factors, warps)`` of a map with a departure for ``params`` (on its cycle)."""
     b = basis(config.departure)
     return (b.factors(params),
             warps_for(locked_cycle(params.shape), b.share, landmarks(config.coefficients)))

@@ -32,13 +32,13 @@ from typing import List, Optional
 
 from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
 from cocpg_core.limits import widenings
-from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
                                   Limits, Reference)
 from cocpg_ros import packed
 from cocpg_ros.fixed_rate import FixedRateLoop, GIL_SWITCH_INTERVAL_S, run_node
 from cocpg_ros.handoff import Handoff, HandoffTimeout
+from cocpg_ros.map_config import node_map_config
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
                                    NODE_PARAMS, ordered, PARAMS)
 from cocpg_ros.ros_params import declare_table, guard_parameter_services
@@ -68,28 +68,8 @@ SHUTDOWN_REST_POSE = 1e-5
 SHUTDOWN_REST_SPEED = 1e-3
 
 
-# The output map's parameters (issue 11) are rows of the table (group 'map'): all live;
-# coefficients, cadence and follow_cadence ramp in over transition_time, a switch of
-# output_map cross-fades the two maps' outputs; a change is refused with the reason when a
-# coefficient array is malformed or its curve (at any omega) leaves position_limits; a later
-# narrowing of position_limits is not refused on account of the curve (the limiter acts and
-# diagnostics report it).
+# The output map's parameters and the knobs on it: cocpg_ros/map_config.py.
 MAP_NAMES = names(group='map')
-
-
-def _map_config(value, changes: dict, limits) -> MapConfig:
-    """Validate the map parameters; check the curve against the limits if the map changes."""
-    try:
-        cfg = MapConfig(kind=value('output_map'),
-                        coefficients=tuple(value(n) for n in COEFFICIENT_NAMES),
-                        cadence=float(value('harmonic.cadence')),
-                        follow_cadence=float(value('harmonic.follow_cadence')))
-        if not changes or MAP_NAMES & set(changes):
-            check_within_limits(cfg, [v / DEG for v in limits.lower],
-                                [v / DEG for v in limits.upper])
-    except (TypeError, ValueError) as e:
-        raise ConfigError(str(e)) from None
-    return cfg
 
 
 # start_pose and allow_widening_limits (issue 14) are rows of the table; both read-only:
@@ -266,8 +246,16 @@ class CocpgNode(Node):
         return {'params': params, 'limits': limits, 'transition_time':
                 float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
                 'perturbation': arrays['perturbation'], 'sync': sync,
-                'output_map': _map_config(value, changes, limits),
+                'output_map': self._map_config(value, changes, limits, params),
                 'start_pose': start_pose}
+
+    def _map_config(self, value, changes, limits, params):
+        accepted = getattr(self, '_accepted', None)  # None while the node is being built
+        try:
+            return node_map_config(value, changes, limits, params, None if accepted is None
+                                   else accepted['output_map'].departure)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
 
     def joint_names_param(self) -> List[str]:
         """Return the (read-only) joint names."""

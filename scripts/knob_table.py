@@ -10,7 +10,7 @@ as a ratio, mean as a shift in deg, flexion share as a shift), simulated as
 
 import argparse
 
-from cocpg_core.knob_effects import CHANGES, changed, effect, measure
+from cocpg_core.knob_effects import changed, CHANGES, effect, measure
 from cocpg_core.map_params import MapConfig
 from cocpg_core.params import CocpgParams
 
