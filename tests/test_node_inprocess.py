@@ -12,7 +12,11 @@ import multiprocessing
 import os
 import threading
 import time
+import types
 
+from cocpg_core.knob_effects import changed, CHANGES, effect
+from cocpg_core.map_params import JOINTS
+from cocpg_core.output_map import harmonic_angles, polar_table
 from cocpg_ros.cocpg_node import CocpgNode
 from cocpg_ros.node_params import PARAMS
 import numpy as np
@@ -289,6 +293,110 @@ def test_checks_that_span_parameters_use_the_accepted_values_not_the_applied_one
     while list(node._ref.limits.max_velocity) != narrower and time.monotonic() < t_end:
         time.sleep(0.01)
     assert list(node._ref.limits.max_velocity) == narrower  # applied once the thread ran
+
+
+# -- the knobs on both output maps (cocpg_core/knobs.py) ------------------------------------
+
+def _map_in_force(node):
+    """Return the angles (deg) of the map in force over the gait's locked cycle (256, 4)."""
+    def on_the_sample_thread():
+        ref = node._ref
+        cycle = ref._gait.cycle
+        at = types.SimpleNamespace(cycle=cycle, state=None)
+        out = []
+        for st in cycle.states[::4]:
+            at.state = tuple(float(v) for v in st)
+            out.append(ref._ramps.angles_deg(at))
+        return np.array(out)
+    return node._commands.call(on_the_sample_thread)
+
+
+def _measured(a):
+    i_max, i_min = int(np.argmax(a[:, 0])), int(np.argmin(a[:, 0]))
+    out = {j: {'swing': float(np.ptp(a[:, k])), 'mean': float(a[:, k].mean())}
+           for k, j in enumerate(JOINTS)}
+    out['right_hip']['flexion_share'] = ((i_max - i_min) % len(a)) / len(a)
+    return out
+
+
+def _set(node, **values):
+    res = node.set_parameters_atomically([Parameter(k, value=v) for k, v in values.items()])
+    assert res.successful, res.reason
+    time.sleep(0.06)  # transition_time (0.05 s): the ramp or the cross-fade is over
+    t_end = time.monotonic() + 5.0
+    while node._ref.in_transition and time.monotonic() < t_end:
+        time.sleep(0.01)
+
+
+def test_each_knob_acts_on_both_maps_of_the_running_node(running):
+    node, _, _ = running
+    names = ['transition_time', 'output_map'] + sorted({n for _, c, _, _ in CHANGES for n in c})
+    before = dict(zip(names, _values(node, *names)))
+    _set(node, transition_time=0.05)
+    effects = {}
+    try:
+        for kind in ('harmonic', 'paper'):
+            _set(node, output_map=kind)
+            base = _measured(_map_in_force(node))
+            for label, change, joint, quantity in CHANGES:
+                if label.startswith('b ') and change['b'] != -35.0:
+                    continue  # one new shape here (its cycle is computed in a worker)
+                p = changed(node._ref.params, change)
+                _set(node, **{n: getattr(p, n) for n in change})
+                effects[kind, label] = effect(base, _measured(_map_in_force(node)), joint,
+                                              quantity)
+                _set(node, **{n: before[n] for n in change})
+    finally:
+        _set(node, **before)
+    for label, change, joint, quantity in CHANGES:
+        if ('paper', label) not in effects:
+            continue
+        h, p = effects['harmonic', label], effects['paper', label]
+        if quantity == 'swing':
+            assert abs(h / p - 1.0) <= 0.10 and abs(h - 1.0) > 0.2, (label, h, p)
+        elif quantity == 'mean':
+            assert abs(h - p) <= 0.5 and abs(h) > 3.0, (label, h, p)
+        else:
+            assert abs(h - p) <= 0.03 and h > 0.3, (label, h, p)
+
+
+def test_a_knob_that_takes_the_harmonic_curve_outside_the_limits_is_refused(running):
+    node, _, _ = running
+    before = _values(node, 'p1', 'output_map')
+    assert before[1] == 'harmonic'
+    res = node.set_parameters([Parameter('p1', value=before[0] + 30.0)])[0]
+    assert not res.successful
+    assert 'above the upper position limit of right_hip' in res.reason, res.reason
+    assert 'with the knobs in force' in res.reason
+    assert _values(node, 'p1', 'output_map') == before
+
+
+def test_new_coefficients_hold_at_the_knobs_in_force_with_them(running):
+    node, _, _ = running
+    names = ('d11', 'harmonic.right_hip')
+    before = _values(node, *names)
+    hip = [v * 0.9 for v in before[1]]
+    try:
+        res = node.set_parameters_atomically([Parameter('d11', value=0.1),
+                                              Parameter('harmonic.right_hip', value=hip)])
+        assert res.successful, res.reason
+        dep = node._accepted['output_map'].departure
+        assert dep.d11 == 0.1  # the departure moved with the coefficients
+        time.sleep(1.2)  # transition_time: the map's ramp is over
+        got = _map_in_force(node)
+        cycle = node._ref._gait.cycle
+        coef = node._commands.call(lambda: [list(c) for c in node._ref._ramps.hcoef])
+        want = [harmonic_angles(*st, polar_table(cycle), coef) for st in cycle.states[::4]]
+        assert np.array_equal(got, np.array(want))  # exactly the coefficients' curves
+        # A later d11 acts from there.
+        assert node.set_parameters([Parameter('d11', value=0.2)])[0].successful
+        time.sleep(1.2)
+        assert _measured(_map_in_force(node))['right_hip']['swing'] == pytest.approx(
+            0.5 * _measured(got)['right_hip']['swing'], rel=1e-6)
+    finally:
+        res = node.set_parameters_atomically([Parameter(n, value=v)
+                                              for n, v in zip(names, before)])
+        assert res.successful, res.reason
 
 
 def test_services_answer_after_their_command_was_taken_and_say_why_they_refuse(running):
