@@ -322,9 +322,14 @@ def _measured(a):
 def _set(node, **values):
     res = node.set_parameters_atomically([Parameter(k, value=v) for k, v in values.items()])
     assert res.successful, res.reason
-    time.sleep(0.06)  # transition_time (0.05 s): the ramp or the cross-fade is over
-    t_end = time.monotonic() + 5.0
-    while node._ref.in_transition and time.monotonic() < t_end:
+    _wait_ramp(node)
+
+
+def _wait_ramp(node):
+    """Wait until the ramp or cross-fade of the last change is over (transition_time)."""
+    t_end = time.monotonic() + 20.0
+    while node._commands.call(lambda: node._ref.in_transition):
+        assert time.monotonic() < t_end, 'the transition did not end'
         time.sleep(0.01)
 
 
@@ -382,7 +387,7 @@ def test_new_coefficients_hold_at_the_knobs_in_force_with_them(running):
         assert res.successful, res.reason
         dep = node._accepted['output_map'].departure
         assert dep.d11 == 0.1  # the departure moved with the coefficients
-        time.sleep(1.2)  # transition_time: the map's ramp is over
+        _wait_ramp(node)
         got = _map_in_force(node)
         cycle = node._ref._gait.cycle
         coef = node._commands.call(lambda: [list(c) for c in node._ref._ramps.hcoef])
@@ -390,7 +395,7 @@ def test_new_coefficients_hold_at_the_knobs_in_force_with_them(running):
         assert np.array_equal(got, np.array(want))  # exactly the coefficients' curves
         # A later d11 acts from there.
         assert node.set_parameters([Parameter('d11', value=0.2)])[0].successful
-        time.sleep(1.2)
+        _wait_ramp(node)
         assert _measured(_map_in_force(node))['right_hip']['swing'] == pytest.approx(
             0.5 * _measured(got)['right_hip']['swing'], rel=1e-6)
     finally:
