@@ -35,7 +35,7 @@ def measure_angles(t, angles) -> Dict[str, Dict[str, float]]:
         v = a[m, j]
         out[name] = {'swing': float(v.max() - v.min()), 'mean': float(v.mean())}
     for j in (0, 1):
-        out[JOINTS[j]]['flexion_share'] = time_ratio(t[m], a[m, j]).flexion
+        out[JOINTS[j]]['flexion_share'] = time_ratio(t, a[:, j]).flexion
     return out
 
 

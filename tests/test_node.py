@@ -3,7 +3,10 @@
 import time
 
 from cocpg_core import analysis
+from cocpg_core.knob_effects import effect, measure, measure_angles
+from cocpg_core.params import CocpgParams
 from cocpg_core.reference import DEFAULT_LIMITS
+from cocpg_ros.params_file import load_model_parameters
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
@@ -115,8 +118,8 @@ def test_live_parameter_change_follows_without_jump(node, name, value):
     probe, client = node['probe'], node['client']
     before = probe.get_params(client, name)[0]
     ns_set = time.time_ns()  # the clock the node stamps with
-    # d11 and p1 shape the paper's output map (the harmonic one, the default, has its own
-    # coefficients): switch to it for these two, together with the change.
+    # d11 and p1 against the paper map's figures: switch to it for these two, together with
+    # the change (on the default map, test_d11_and_p1_act_on_the_default_map_as_on_the_paper).
     extra = {} if name == 'omega' else {'output_map': 'paper'}
     res = probe.set_params(client, atomically=True, **{name: value}, **extra)
     assert res[0].successful, res[0].reason
@@ -141,6 +144,41 @@ def test_live_parameter_change_follows_without_jump(node, name, value):
         assert abs(mid - 9.0 - (value - 6.1)) < 0.5
     restore = {'output_map': 'harmonic'} if extra else {}
     assert probe.set_params(client, atomically=True, **{name: before}, **restore)[0].successful
+    time.sleep(TRANSITION_S + 0.5)  # the ramp back, before the next test
+
+
+def test_d11_and_p1_act_on_the_default_map_as_on_the_paper_map(node):
+    # d11 doubled and p1 + 5 deg set together on the running node (the shipped params file,
+    # its default harmonic map): the right hip's swing and mean change as the paper map's
+    # would for the same change (simulated offline from the same parameters).
+    probe, client = node['probe'], node['client']
+    d11, p1 = probe.get_params(client, 'd11', 'p1')
+    params = CocpgParams(**load_model_parameters(CONFIG))
+
+    def strides(since_ns):
+        seconds = 3.5 / params.omega  # 3.5 strides: at least 2 whole ones between crossings
+        _wait_stream(node, since_ns, seconds)
+        samples = _stamped_from(node, since_ns)
+        stamps, pos, _ = _arrays(samples)
+        keep = stamps <= seconds
+        return samples, measure_angles(stamps[keep], np.degrees(pos[keep]))
+
+    _, before = strides(time.time_ns())
+    ns_set = time.time_ns()
+    res = probe.set_params(client, atomically=True, d11=2.0 * d11, p1=p1 + 5.0)
+    assert res[0].successful, res[0].reason
+    _wait_stream(node, ns_set, TRANSITION_S + 0.3)
+    _, after = strides(time.time_ns())
+    _assert_no_jump(_stamped_from(node, ns_set))
+    assert probe.set_params(client, atomically=True, d11=d11, p1=p1)[0].successful
+    changed = params.replace(d11=2.0 * d11, p1=p1 + 5.0)
+    paper = (measure(params), measure(changed))
+    swing = effect(before, after, 'right_hip', 'swing')
+    shift = effect(before, after, 'right_hip', 'mean')
+    want_swing = effect(*paper, 'right_hip', 'swing')
+    want_shift = effect(*paper, 'right_hip', 'mean')
+    assert abs(swing / want_swing - 1.0) <= 0.05, (swing, want_swing)
+    assert abs(shift - want_shift) <= 0.5, (shift, want_shift)
     time.sleep(TRANSITION_S + 0.5)  # the ramp back, before the next test
 
 
