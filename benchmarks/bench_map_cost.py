@@ -1,9 +1,10 @@
 """
 Cost of one ``Reference.tick`` with the paper's and the harmonic output map (plain CPython).
 
-At the defaults (1 kHz), after the start's blend: the paper's map, the harmonic map, and the
+At the defaults (1 kHz), after the start's blend: the paper's map, the harmonic map, the
 harmonic map with omega steered every sample (the sync: the cadence-following coefficients
-recomputed each tick).  Interleaved repeats of ``TICKS`` ticks; medians.  Run from the
+recomputed each tick), and the harmonic map with knobs away from its departure
+(cocpg_core/knobs.py: swing factors, offsets and the warped phase).  Interleaved repeats of ``TICKS`` ticks; medians.  Run from the
 repository root::
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_map_cost.py
@@ -24,10 +25,14 @@ TICKS = 3000
 REPEATS = 9
 
 
-def _ref(kind, steer):
+def _ref(kind, steer, knobs=False):
     ref = Reference(CocpgParams(), 1000.0, output_map=MapConfig(kind=kind))
     for _ in range(1500):
         ref.tick()
+    if knobs:  # away from the departure: factors, offsets and the warp of b
+        ref.set_params(CocpgParams(d11=0.09, p1=8.0, left_knee_gain=1.2, b=0.0))
+        for _ in range(1500):
+            ref.tick()
     if steer:
         ref.steer_omega(1.0, 0.0, 0.3, 2.0, 2.0, 0.4)
     return ref
@@ -35,7 +40,8 @@ def _ref(kind, steer):
 
 def main():
     cases = {'paper': _ref('paper', False), 'harmonic': _ref('harmonic', False),
-             'harmonic, omega steered': _ref('harmonic', True)}
+             'harmonic, omega steered': _ref('harmonic', True),
+             'harmonic, knobs moved (d11, p1, a gain, b)': _ref('harmonic', False, True)}
     times = {k: [] for k in cases}
     for _ in range(REPEATS):
         for name, ref in cases.items():

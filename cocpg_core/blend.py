@@ -18,7 +18,7 @@ from typing import List, Optional
 
 from . import knobs
 from .map_params import effective, MapConfig
-from .output_map import paper_angles, polar_table, top_centroid
+from .output_map import harmonic_angles, paper_angles, polar_table, top_centroid
 from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
 
 MAP_NAMES = ('d11', 'd22', 'p1', 'p3', 'theta') + GAIN_NAMES + OFFSET_NAMES
@@ -309,7 +309,8 @@ class Ramps:
         """
         if self.hmap[0] < 0.5:
             return None
-        w = None if cycle is None else self._warps(cycle)[joint]
+        warps = None if cycle is None else self._warps(cycle)
+        w = None if warps is None else warps[joint]
         key = (joint, round(self.cadence[1], 3), w)
         if self._event_cache is None or self._event_cache[0] != key:
             coef = effective(self.hmap[1], self.hmap[2], key[1])[joint]
@@ -345,10 +346,16 @@ class Ramps:
         return basis.factors(self.map), marks, basis.share
 
     def _warps(self, cycle):
-        """Return both legs' warps on ``cycle`` with the knobs in force (cached)."""
+        """
+        Return both legs' warps on ``cycle`` with the knobs in force (cached).
+
+        None at the departure (no factor, offset or shift): the plain harmonic map.
+        """
         hit = self._warp_cache.get(id(cycle))
         if hit is None or hit[0] is not cycle:
-            hit = (cycle, knobs.warps_for(cycle, self._share, self._marks))
+            warps = knobs.warps_for(cycle, self._share, self._marks)
+            plain = self._factors == knobs.IDENTITY and warps[0][2] == warps[1][2] == 0.0
+            hit = (cycle, None if plain else warps)
             if len(self._warp_cache) > 8:
                 self._warp_cache.clear()
             self._warp_cache[id(cycle)] = hit
@@ -377,14 +384,19 @@ class Ramps:
         x1, x2, x3, x4 = gen.state
         mix = self.hmap[0]
         if mix >= 1.0:
+            warps = self._warps(gen.cycle)
+            if warps is None:  # at the departure: the coefficients' curves as they are
+                return harmonic_angles(x1, x2, x3, x4, polar_table(gen.cycle), self.hcoef)
             return knobs.knob_angles(x1, x2, x3, x4, polar_table(gen.cycle), self.hcoef,
-                                     self._factors, self._warps(gen.cycle))
+                                     self._factors, warps)
         m = self.map
         paper = paper_angles(x1, x2, x3, x4, m['d11'], m['d22'], m['theta'], self._gains,
                              self._offsets)
         if mix <= 0.0:
             return paper
         # Cross-fade of a switch between the maps (smootherstep weight).
-        h = knobs.knob_angles(x1, x2, x3, x4, polar_table(gen.cycle), self.hcoef,
-                              self._factors, self._warps(gen.cycle))
+        warps = self._warps(gen.cycle)
+        table = polar_table(gen.cycle)
+        h = harmonic_angles(x1, x2, x3, x4, table, self.hcoef) if warps is None else \
+            knobs.knob_angles(x1, x2, x3, x4, table, self.hcoef, self._factors, warps)
         return tuple(p + mix * (q - p) for p, q in zip(paper, h))
