@@ -11,7 +11,8 @@ from cocpg_core import knobs
 from cocpg_core.analysis import stride_frequency, time_ratio
 from cocpg_core.cycle import locked_cycle
 from cocpg_core.knob_effects import changed, CHANGES, effect, measure, measure_angles
-from cocpg_core.map_params import check_within_limits, curve_extremes, MapConfig, population
+from cocpg_core.map_params import (check_within_limits, COEFFICIENT_NAMES, curve_extremes,
+                                   MapConfig, population)
 from cocpg_core.output_map import curve, harmonic_angles, harmonic_angles_array, polar_table
 from cocpg_core.params import CocpgParams
 from cocpg_core.reference import DEFAULT_LIMITS, Limits, Reference
@@ -289,3 +290,28 @@ def test_measure_reads_swing_mean_and_share_of_a_known_signal():
     assert m['right_hip']['swing'] == pytest.approx(40.0, abs=0.01)
     assert m['right_hip']['mean'] == pytest.approx(10.0, abs=0.01)
     assert m['right_hip']['flexion_share'] == pytest.approx(0.5, abs=0.01)
+
+
+def test_a_wearers_file_and_a_later_tweak_compose(tmp_path):
+    # A file as cocpg fit writes it: the model parameters in force with the coefficients.
+    from cocpg_ros.cli import build_map, build_params
+    from cocpg_ros.evaluation import write_params_file
+    path = str(tmp_path / 'wearer.yaml')
+    extra = {'output_map': ('harmonic', 'the fitted harmonic map'),
+             'harmonic.cadence': (1.2, 'Hz'), 'harmonic.follow_cadence': (0.5, '1')}
+    for name, coef in zip(COEFFICIENT_NAMES, FITTED_COEF):
+        extra[name] = (list(coef), 'deg')
+    write_params_file(FITTED, path, 'a wearer', extra=extra)
+    params, cfg = build_params(path, []), build_map(path, [], None)
+    assert cfg.departure == FITTED.replace(omega=0.9)
+    sim = simulate(params, 3.0, 200.0, output_map=cfg)
+    today = harmonic_angles_array(sim.states, polar_table(locked_cycle(params)),
+                                  cfg.at(params.omega))
+    assert np.array_equal(sim.angles, today)  # the wearer's curves, as they are
+    # cocpg simulate --params-file wearer.yaml --set d11=0.2: from the file's d11 (0.1).
+    tweak = ['d11=0.2', 'left_knee_offset=1.0']
+    p2, cfg2 = build_params(path, tweak), build_map(path, tweak, None)
+    assert cfg2.departure == cfg.departure
+    a, b = measure(params, cfg), measure(p2, cfg2)
+    assert effect(a, b, 'right_hip', 'swing') == pytest.approx(0.5, rel=1e-6)
+    assert effect(a, b, 'left_knee', 'mean') == pytest.approx(3.0, abs=1e-6)  # -2 -> +1
