@@ -123,8 +123,9 @@ def _sync_rows():
 def _map_rows():
     yield NodeParam('output_map', 'string', 'harmonic',
                     "output map: harmonic (each joint a Fourier series of its leg oscillator's "
-                    'phase, read from the state; docs/MODEL.md) or paper (Eqs. 21-27 with d11, '
-                    'd22, p1, p3, theta and the per-leg trims); ' + ' or '.join(OUTPUT_MAPS),
+                    'phase, read from the state; docs/MODEL.md) or paper (Eqs. 21-27); d11, '
+                    'd22, p1, p3, b and the per-leg trims act on both, theta on the paper map '
+                    'only; ' + ' or '.join(OUTPUT_MAPS),
                     group='map')
     for name, coef in zip(COEFFICIENT_NAMES, default_coefficients()):
         yield NodeParam(name, 'double_array', list(coef),
