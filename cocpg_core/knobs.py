@@ -120,8 +120,7 @@ def flexion_share(cycle) -> float:
     i_max, i_min = _refined(x, int(np.argmax(x))), _refined(-x, int(np.argmin(x)))
     share = float(((i_max - i_min) / n) % 1.0)
     _SHARES[id(cycle)] = (cycle, share)
-    while len(_SHARES) > CACHE:
-        _SHARES.popitem(last=False)
+    _trim(_SHARES)
     return share
 
 
@@ -223,15 +222,35 @@ _MARKS: 'OrderedDict[tuple, tuple]' = OrderedDict()
 
 
 def basis(departure: CocpgParams) -> Basis:
-    """Return the :class:`Basis` of ``departure`` (cached; its cycle is computed if new)."""
+    """
+    Return the :class:`Basis` of ``departure`` (cached; its cycle is computed if new).
+
+    The caches of this module are used by the node's executor thread (which fills them, in
+    cocpg_ros/map_config.py) and its sample thread: each step is one dict operation, and an
+    entry the other thread evicted meanwhile is only computed again.
+    """
     hit = _BASES.get(departure)
     if hit is None:
         hit = _BASES[departure] = Basis(departure)
-        while len(_BASES) > CACHE:
-            _BASES.popitem(last=False)
+        _trim(_BASES)
     else:
-        _BASES.move_to_end(departure)
+        _touch(_BASES, departure)
     return hit
+
+
+def _touch(cache, key) -> None:
+    try:
+        cache.move_to_end(key)
+    except KeyError:  # evicted by the other thread since it was read
+        pass
+
+
+def _trim(cache) -> None:
+    while len(cache) > CACHE:
+        try:
+            cache.popitem(last=False)
+        except KeyError:
+            return
 
 
 def landmarks(coefficients) -> Tuple[float, float, float, float]:
@@ -250,8 +269,7 @@ def landmarks(coefficients) -> Tuple[float, float, float, float]:
             low = peak_phase([-v for v in c])
             out += [top, (low - top) % 1.0]
         hit = _MARKS[key] = tuple(out)
-        while len(_MARKS) > CACHE:
-            _MARKS.popitem(last=False)
+        _trim(_MARKS)
     return hit
 
 
