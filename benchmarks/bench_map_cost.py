@@ -4,8 +4,8 @@ Cost of one ``Reference.tick`` with the paper's and the harmonic output map (pla
 At the defaults (1 kHz), after the start's blend: the paper's map, the harmonic map, the
 harmonic map with omega steered every sample (the sync: the cadence-following coefficients
 recomputed each tick), and the harmonic map with knobs away from its departure
-(cocpg_core/knobs.py: swing factors, offsets and the warped phase).  Interleaved repeats of ``TICKS`` ticks; medians.  Run from the
-repository root::
+(cocpg_core/knobs.py: swing factors, offsets and the warped phase).  Interleaved repeats of
+``TICKS`` ticks; medians.  Run from the repository root::
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_map_cost.py
 

@@ -12,37 +12,27 @@ paper map's (scripts/knob_table.py).
 import os
 import sys
 
-import matplotlib.pyplot as plt
-import numpy as np
-
+from cocpg_core.knob_effects import changed
 from cocpg_core.map_params import MapConfig
 from cocpg_core.params import CocpgParams
 from cocpg_core.simulate import simulate
+import matplotlib.pyplot as plt
 
 OMEGA = 1.0
 RATE = 500.0
 SETTLE = 3  # strides before the one drawn
 PANELS = (
     ('d11: hip swing x d11_0 / d11', 0, [('d11 x2', {'d11': 2.0}), ('d11 x0.7', {'d11': 0.7})]),
-    ('d22: knee swing as the paper map\'s', 2, [('d22 x1.5', {'d22': 1.5}),
-                                                ('d22 x0.8', {'d22': 0.8})]),
+    ("d22: knee swing as the paper map's", 2, [('d22 x1.5', {'d22': 1.5}),
+                                               ('d22 x0.8', {'d22': 0.8})]),
     ('p1, p3: shifts (deg)', 0, [('p1 +5', {'p1': 5.0}), ('p1 -5', {'p1': -5.0})]),
     ('per-leg trims: right hip', 0, [('right_hip_gain 1.5', {'right_hip_gain': 1.5}),
                                      ('right_hip_offset +4', {'right_hip_offset': 4.0})]),
     ('b: time ratio (hip)', 0, [('b -35', {'b': -35.0}), ('b 0', {'b': 0.0}),
                                 ('b 35', {'b': 35.0})]),
-    ('b: the knee keeps its timing to its hip', 2, [('b -35', {'b': -35.0}),
-                                                   ('b 35', {'b': 35.0})]),
+    ('b: the knee keeps its timing to its hip', 2,
+     [('b -35', {'b': -35.0}), ('b 35', {'b': 35.0})]),
 )
-SCALED = ('d11', 'd22')
-
-
-def _changed(base, change):
-    new = {}
-    for n, v in change.items():
-        new[n] = getattr(base, n) * v if n in SCALED else (
-            v if n == 'b' or n.endswith('_gain') else getattr(base, n) + v)
-    return base.replace(**new)
 
 
 def _stride(params, cfg):
@@ -59,7 +49,7 @@ def main(out):
     for ax, (title, joint, changes) in zip(axes.flat, PANELS):
         ax.plot(phase, h0[:, joint], color='0.6', lw=2.5, label='departure (defaults)')
         for (label, change), color in zip(changes, ('C0', 'C3', 'C2')):
-            p = _changed(base, change)
+            p = changed(base, change)
             _, h = _stride(p, cfg)
             ax.plot(phase, h[:, joint], color=color, lw=1.6, label=label)
         ax.set_title(title, fontsize=10)
