@@ -315,3 +315,23 @@ def test_a_wearers_file_and_a_later_tweak_compose(tmp_path):
     a, b = measure(params, cfg), measure(p2, cfg2)
     assert effect(a, b, 'right_hip', 'swing') == pytest.approx(0.5, rel=1e-6)
     assert effect(a, b, 'left_knee', 'mean') == pytest.approx(3.0, abs=1e-6)  # -2 -> +1
+
+
+def test_cocpg_simulate_set_gives_the_issue_table_on_both_maps(tmp_path):
+    # The command line as a user runs it: cocpg simulate --set NAME=VALUE [--output-map paper].
+    from cocpg_ros.cli import main
+
+    def run_cli(*args):
+        out = str(tmp_path / f'run{len(list(tmp_path.iterdir()))}.csv')
+        assert main(['simulate', '--duration', '9.5', '--rate', '200', '-o', out,
+                     '--set', 'omega=1.0', *args]) == 0
+        data = np.loadtxt(out, delimiter=',', skiprows=1)
+        keep = data[:, 0] >= 3.0
+        return measure_angles(data[keep, 0], data[keep, 1:5])
+
+    for kind in ('harmonic', 'paper'):
+        base = run_cli('--output-map', kind)
+        got = run_cli('--output-map', kind, '--set', 'd11=0.157', '--set', 'p1=11.1')
+        assert effect(base, got, 'right_hip', 'swing') == pytest.approx(0.5, abs=0.01)
+        shift = effect(base, got, 'right_hip', 'mean')
+        assert abs(shift - (5.0 if kind == 'harmonic' else 4.72)) < 0.05, (kind, shift)
