@@ -153,14 +153,9 @@ class Basis:
 
     def __init__(self, departure: CocpgParams):
         self.departure = departure
-        cycle = locked_cycle(departure.shape)
-        self.share = flexion_share(cycle)
-        lo, hi = SPECS['d22'].low, SPECS['d22'].high
-        grid = np.unique(np.r_[np.geomspace(lo, hi, KNEE_GRID), departure.d22])
-        swing = paper_knee_swing(cycle.states, departure.d11, grid, departure.theta)
-        own = paper_knee_swing(cycle.states, departure.d11, departure.d22, departure.theta)[0]
-        self._log_d22 = np.log(grid).tolist()
-        self._ratio = (swing / own).tolist()
+        self._cycle = locked_cycle(departure.shape)
+        self.share = flexion_share(self._cycle)
+        self._log_d22 = self._ratio = None  # the knee table, made at the first other d22
         dep = departure
         self._dep = (dep.d11, dep.d22, dep.p1, dep.p3) + dep.gains + tuple(
             getattr(dep, n) for n in OFFSET_NAMES)
@@ -169,6 +164,8 @@ class Basis:
         """Return the paper map's knee swing at ``d22`` over that at the departure's."""
         if d22 == self.departure.d22:
             return 1.0
+        if self._ratio is None:
+            self._knee_table()
         x, r = self._log_d22, self._ratio
         u = math.log(d22)
         if u <= x[0]:
@@ -178,6 +175,15 @@ class Basis:
         i = _bisect(x, u)
         w = (u - x[i]) / (x[i + 1] - x[i])
         return r[i] + w * (r[i + 1] - r[i])
+
+    def _knee_table(self) -> None:
+        dep, states = self.departure, self._cycle.states
+        lo, hi = SPECS['d22'].low, SPECS['d22'].high
+        grid = np.unique(np.r_[np.geomspace(lo, hi, KNEE_GRID), dep.d22])
+        swing = paper_knee_swing(states, dep.d11, grid, dep.theta)
+        own = paper_knee_swing(states, dep.d11, dep.d22, dep.theta)[0]
+        self._log_d22 = np.log(grid).tolist()
+        self._ratio = (swing / own).tolist()
 
     def factors(self, values) -> Tuple[Tuple[float, ...], Tuple[float, ...]]:
         """
@@ -335,7 +341,10 @@ def warps_for(cycle, share_departure: float, marks: Sequence[float]):
 
 def map_knobs(config, params: CocpgParams):
     """Return ``(factors, warps)`` of a map with a departure for ``params`` (on its cycle)."""
-    b = basis(config.departure)
+    dep = config.departure
+    if dep.replace(omega=params.omega) == params:  # at the departure: nothing to compute
+        return IDENTITY, ((0.0, 0.5, 0.0), (0.0, 0.5, 0.0))
+    b = basis(dep)
     return (b.factors(params),
             warps_for(locked_cycle(params.shape), b.share, landmarks(config.coefficients)))
 
