@@ -61,7 +61,7 @@ SLOW_TESTS = frozenset({
     'test_rayleigh_baseline_is_fitted_by_the_same_procedure',
     'test_polar_phase_is_the_cycle_phase_on_the_cycle',
     'test_each_knob_acts_on_the_default_map_as_on_the_paper_map',  # tests/test_knobs.py
-    'test_cocpg_simulate_set_gives_the_issue_table_on_both_maps',
+    'test_cocpg_simulate_set_acts_on_both_maps_as_the_table_says',
     # the sync's closed-loop simulations, 1-7 s each (tests/test_sync.py)
     'test_locks_and_holds_the_phase_at_the_heel_strikes_with_a_bounded_omega',
     'test_a_measurement_fault_runs_free_at_the_adapted_frequency_and_relocks',

@@ -22,7 +22,7 @@ import pytest
 
 RATE = 1000.0
 DT = 1.0 / RATE
-# The issue's bounds: the harmonic map's effect against the paper map's.
+# The bounds: the harmonic map's effect against the paper map's (swing, mean, share).
 SWING_TOL, MEAN_TOL, SHARE_TOL = 0.10, 0.5, 0.03
 
 
@@ -80,7 +80,7 @@ def test_a_knob_moved_away_and_back_gives_the_departure_curves_again():
         *gen.state, polar_table(gen.cycle), ref._ramps.hcoef)
 
 
-# -- each knob on both maps: the issue's table ----------------------------------------------
+# -- each knob on both maps: the knobs' table (docs/MODEL.md) ------------------------------
 
 @pytest.mark.parametrize('omega', [1.0, 0.7, 1.4])
 def test_each_knob_acts_on_the_default_map_as_on_the_paper_map(omega):
@@ -317,7 +317,7 @@ def test_a_wearers_file_and_a_later_tweak_compose(tmp_path):
     assert effect(a, b, 'left_knee', 'mean') == pytest.approx(3.0, abs=1e-6)  # -2 -> +1
 
 
-def test_cocpg_simulate_set_gives_the_issue_table_on_both_maps(tmp_path):
+def test_cocpg_simulate_set_acts_on_both_maps_as_the_table_says(tmp_path):
     # The command line as a user runs it: cocpg simulate --set NAME=VALUE [--output-map paper].
     from cocpg_ros.cli import main
 
