@@ -26,7 +26,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         (share, ['package.xml']),
-        (os.path.join(share, 'config'), glob.glob('config/*.yaml')),
+        (os.path.join(share, 'config'), glob.glob('config/*.yaml') + glob.glob('config/*.xml')),
         (os.path.join(share, 'launch'), glob.glob('launch/*.py')),
     ] + tree(share, 'bags'),
     install_requires=['setuptools'],

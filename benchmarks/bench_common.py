@@ -22,11 +22,19 @@ def _say(msg):
 
 
 def child_env():
-    """Return the environment for the child processes: the repository on PYTHONPATH."""
+    """
+    Return the environment for the child processes: the repository on PYTHONPATH.
+
+    With the shipped Fast DDS profile (config/fastdds.xml) unless the environment names
+    one, as the launch files and the tests run.
+    """
     env = dict(os.environ)
     env['PYTHONPATH'] = ROOT + os.pathsep + env.get('PYTHONPATH', '')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return env
+    if ROOT not in sys.path:
+        sys.path.insert(0, ROOT)
+    from cocpg_ros import dds_profile
+    return dds_profile.environment(env)
 
 
 def cpu_seconds(pid, tid=None):

@@ -8,7 +8,8 @@ The whole loop in software: fit the wearer, generate in sync with them, record, 
 2. **run**: ``daq_node`` replays the rest of the walk (strides the fit never saw) on
    ``/daq/joint_states``, ``cocpg_node`` generates with the shipped config, the fitted
    parameters and ``sync.enabled``, and ``cocpg record`` records both streams, as three
-   processes over DDS, for ``--duration`` seconds from the generator's start;
+   processes over DDS (with the shipped Fast DDS profile, config/fastdds.xml, unless the
+   environment names one), for ``--duration`` seconds from the generator's start;
 3. **stop**: SIGINT to all three, as a terminal's Ctrl-C: the generator blends to standing,
    the recorder (``--linger``) records until it is gone;
 4. **report** with ``cocpg evaluate``'s code (:func:`cocpg_ros.evaluation.run_evaluate`):
@@ -24,6 +25,8 @@ import signal
 import subprocess
 import sys
 import time
+
+from cocpg_ros import dds_profile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
@@ -46,7 +49,8 @@ class Process:
         self.log = os.path.join(out, f'{name}.log')
         self._file = open(self.log, 'w')
         self.signalled = False
-        env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get('PYTHONPATH', ''))
+        env = dds_profile.environment(dict(
+            os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get('PYTHONPATH', '')))
         self.proc = subprocess.Popen([sys.executable, '-m', *args], cwd=ROOT, env=env,
                                      stdout=self._file, stderr=subprocess.STDOUT)
 

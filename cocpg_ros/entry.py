@@ -6,14 +6,18 @@ The console scripts' entry points (setup.py): a Ctrl-C while Python still import
 loaded machine; a SIGINT or SIGTERM then used to end in a KeyboardInterrupt traceback.
 Here the stop handlers (:mod:`cocpg_ros.stop_signals`, which imports nothing heavy) are
 installed first, a signal during the imports ends the process with status 0, and the real
-entry point installs its own.
+entry point installs its own.  Each process also takes the shipped Fast DDS profile
+(config/fastdds.xml: discovery within a fraction of a second) unless the user has one
+(cocpg_ros/dds_profile.py).
 """
 
 import importlib
 
 
 def _run(module: str) -> int:
+    from cocpg_ros import dds_profile
     from cocpg_ros.stop_signals import StopRequested, StopSignals
+    dds_profile.use_in_this_process()
     early = StopSignals().install()
     early.interruptible = True
     try:

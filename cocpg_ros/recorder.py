@@ -3,9 +3,13 @@
 
 Each message is stored as it arrived on the wire (its own header stamp untouched), with the
 receive time as the bag's log time.  Topics may appear late: the graph is looked up every
-``DISCOVERY_PERIOD_S`` (50 ms) until every requested topic is subscribed, and each
-subscription is announced on stdout (``recording TOPIC (TYPE), S s after start``; the
-node's log on stderr says it too).  Subscriptions only append
+``DISCOVERY_PERIOD_S`` (50 ms) until every requested topic is subscribed
+(``subscribed to TOPIC (TYPE), waiting for its publisher to match`` on stdout), and a topic
+is announced as recorded only once a publisher has matched the subscription (``recording
+TOPIC (TYPE), S s after start``; the node's log on stderr says it too): seeing a topic in
+the graph is not yet receiving it.  A topic whose matched publisher has sent nothing
+``NO_DATA_WARN_S`` (1 s) after the match gets a warning on stdout and stderr (a QoS the
+publisher does not offer, a transport that does not deliver).  Subscriptions only append
 the serialized bytes to a deque; one writer thread takes everything queued every
 ``WRITE_PERIOD_S`` (20 ms) and writes it, so a slow disk does not slow the callbacks and the
 writer's backlog stays a few tens of milliseconds (``max_backlog_s``, measured as the age of
@@ -36,6 +40,7 @@ from typing import Dict, Sequence
 
 DEFAULT_TOPICS = ('/cocpg/reference', '/cocpg/phase', '/daq/joint_states')
 DISCOVERY_PERIOD_S = 0.05  # a topic is subscribed within this long of being seen
+NO_DATA_WARN_S = 1.0  # a matched publisher that sent nothing for this long is warned about
 WRITE_PERIOD_S = 0.02  # the writer takes what is queued this often
 FLUSH_INTERVAL_S = 1.0  # longest time a received message stays in memory only
 FLUSH_RANGE_S = (0.05, 60.0)
@@ -104,8 +109,11 @@ class Recorder:
         self.written = 0
         self.max_backlog_s = 0.0
         self.subscribed_at: Dict[str, float] = {}
+        self.matched_at: Dict[str, float] = {}
+        self.silent: Dict[str, float] = {}  # topics warned about: matched, no data (s)
         self._conns = {}
         self._subs = {}
+        self._types: Dict[str, str] = {}
         # Callbacks append, the writer pops from the other end: both atomic, no lock.
         self._queue: deque = deque()
         self._stop = threading.Event()
@@ -119,7 +127,8 @@ class Recorder:
         self._timer = node.create_timer(DISCOVERY_PERIOD_S, self.discover)
 
     def discover(self) -> None:
-        """Subscribe to every requested topic that now exists (announced on stdout)."""
+        """Subscribe to every requested topic that now exists; follow the matches."""
+        self._check_matches()
         if len(self._subs) == len(self.topics):
             return  # all subscribed: DDS re-matches a publisher that comes back
         from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -144,9 +153,31 @@ class Recorder:
             self._subs[topic] = self.node.create_subscription(
                 cls, topic, self._callback(topic), qos, raw=True)
             self.subscribed_at[topic] = time.monotonic()
-            self.node.get_logger().info(f'recording {topic} ({msgtype})')  # as before, stderr
-            self.announce(f'recording {topic} ({msgtype}), '
-                          f'{self.subscribed_at[topic] - self.started_at:.2f} s after start')
+            self._types[topic] = msgtype
+            self.announce(f'subscribed to {topic} ({msgtype}), waiting for its publisher to '
+                          'match')
+        self._check_matches()
+
+    def _check_matches(self) -> None:
+        """Announce each topic once a publisher matched; warn about a silent one (once)."""
+        now = time.monotonic()
+        for topic, sub in self._subs.items():
+            if sub is None or topic in self.silent:
+                continue
+            if topic not in self.matched_at:
+                if sub.get_publisher_count() > 0:
+                    self.matched_at[topic] = now
+                    msgtype = self._types[topic]
+                    self.node.get_logger().info(f'recording {topic} ({msgtype})')  # stderr
+                    self.announce(f'recording {topic} ({msgtype}), '
+                                  f'{now - self.started_at:.2f} s after start')
+            elif not self.received[topic] and now - self.matched_at[topic] > NO_DATA_WARN_S:
+                self.silent[topic] = now - self.matched_at[topic]
+                line = (f'warning: {topic} has a matched publisher but no message arrived '
+                        f'{self.silent[topic]:.1f} s after the match (a QoS it does not '
+                        'offer, a transport that does not deliver, or it publishes nothing)')
+                self.node.get_logger().warning(line)
+                self.announce(line)
 
     def _callback(self, topic: str):
         append, now, received = self._queue.append, time.time_ns, self.received

@@ -12,6 +12,8 @@ The closed-loop bench: DAQ replay (daq_node), generator (cocpg_node) and recorde
 - ``out_bag``: the bag ``cocpg record`` writes (must not exist): the generator's
   ``cocpg/reference``, ``cocpg/phase``, ``cocpg/sync`` and the replay's ``daq/joint_states``.
 
+DDS: the shipped Fast DDS profile, as in cocpg.launch.py (unless the user has one).
+
 Every process is a launch_ros ``Node``, so launch's SIGINT reaches each of them (``ros2 run``
 would not pass it on).  Shutdown order, on Ctrl-C or any launch shutdown: all three get
 SIGINT at once; daq_node stops at once; cocpg_node blends to the standing pose within at
@@ -74,7 +76,7 @@ def replay_and_recorder(context, *args, **kwargs):
 
 def generate_launch_description():
     """Return daq_node (bag, speed), cocpg_node (params_file, sync) and cocpg record."""
-    return LaunchDescription(GENERATOR.declare_arguments() + [
+    return LaunchDescription(GENERATOR.declare_arguments() + GENERATOR.dds_profile() + [
         DeclareLaunchArgument('bag', default_value=os.path.join(
             SHARE, 'bags', 'gaitprint_healthy_young'), description='recording to replay'),
         DeclareLaunchArgument('speed', default_value='1.0',

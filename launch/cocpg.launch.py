@@ -19,6 +19,10 @@ Launch the COCPG generator (cocpg_node, node name ``cocpg``) with a params file.
   ``... activate``.  An activation refused (``start_pose: measured`` without a usable
   measurement) leaves it inactive: activate it by hand once the measurement is there.
 
+DDS: unless FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE is set (a
+DDS configuration of the user's own, kept as it is), the processes get the shipped Fast DDS
+profile config/fastdds.xml (discovery within a fraction of a second; docs/NODE.md).
+
 Stopping: Ctrl-C (or launch's own SIGINT) makes the node blend to the standing pose within
 at most 2 s, publishing all along, then exit 0 (``process has finished cleanly``).
 """
@@ -26,7 +30,7 @@ at most 2 s, publishing all along, then exit 0 (``process has finished cleanly``
 import os
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 import yaml
@@ -34,6 +38,18 @@ import yaml
 SHARE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # installed or source
 NODE_NAME = 'cocpg'
 BOOLEANS = {'true': True, 'false': False}
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+# Loaded by Fast DDS from the working directory by itself: the user's, too.
+WORKING_DIRECTORY_PROFILES = ('DEFAULT_FASTRTPS_PROFILES.xml', 'DEFAULT_FASTDDS_PROFILES.xml')
+DDS_PROFILE = os.path.join(SHARE, 'config', 'fastdds.xml')
+
+
+def dds_profile():
+    """Return the actions that set the shipped Fast DDS profile, unless the user has one."""
+    if (any(os.environ.get(n) for n in PROFILE_VARIABLES) or not os.path.isfile(DDS_PROFILE)
+            or any(os.path.isfile(n) for n in WORKING_DIRECTORY_PROFILES)):
+        return []
+    return [SetEnvironmentVariable(n, DDS_PROFILE) for n in PROFILE_VARIABLES]
 
 
 def namespace_of(context) -> str:
@@ -141,4 +157,5 @@ def declare_arguments():
 
 def generate_launch_description():
     """Return the launch description: cocpg_node with params_file (default: the shipped)."""
-    return LaunchDescription(declare_arguments() + [OpaqueFunction(function=generator)])
+    return LaunchDescription(declare_arguments() + dds_profile()
+                             + [OpaqueFunction(function=generator)])
