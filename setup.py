@@ -44,6 +44,7 @@ setup(
             'cocpg_node = cocpg_ros.entry:cocpg_node',
             'cocpg_lifecycle_node = cocpg_ros.entry:cocpg_lifecycle_node',
             'daq_node = cocpg_ros.entry:daq_node',
+            'preview_follower = cocpg_ros.entry:preview_follower',
         ],
     },
 )

@@ -22,11 +22,11 @@ from bench_common import child_env, ROOT, stop
 import numpy as np
 
 sys.path.insert(0, ROOT)
-from cocpg_ros import dds_profile  # noqa: E402
+from cocpg_ros import dds_profile  # noqa: E402, I100
 
 SETTLE_S = 4.0  # the node runs this long before the first subscriber starts (s)
 WAIT_S = 8.0  # a subscriber gives up after this long (s)
-LATE_SUBSCRIBER = r'''
+LATE_SUBSCRIBER = r"""
 import sys, time
 import rclpy
 from rclpy.node import Node
@@ -44,7 +44,7 @@ while not first and time.monotonic() - t0 < float(sys.argv[2]):
     if matched is None and sub.get_publisher_count() > 0:
         matched = time.monotonic() - t0
 print(matched if matched is not None else 'nan', first[0] - t0 if first else 'nan')
-'''
+"""
 
 
 def run(env, starts: int, topic: str):
@@ -79,8 +79,8 @@ def main(argv=None) -> int:
     runs = [('Fast DDS defaults', plain),
             ('config/fastdds.xml', dds_profile.environment(plain))]
     if args.profile:
-        runs.append((args.profile, dict(plain, **{n: os.path.abspath(args.profile) for n in
-                                                 dds_profile.PROFILE_VARIABLES})))
+        mine = {n: os.path.abspath(args.profile) for n in dds_profile.PROFILE_VARIABLES}
+        runs.append((args.profile, dict(plain, **mine)))
     print(f'{args.starts} late subscribers to {args.topic}, each started beside a running '
           f'cocpg_node (s from the subscription; load {os.getloadavg()[0]:.2f})')
     print('| profile | first sample, each start | max | within 0.5 s | matched, each start |')

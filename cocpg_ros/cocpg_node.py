@@ -36,7 +36,7 @@ from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapCon
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
                                   Limits, Reference)
-from cocpg_ros import packed
+from cocpg_ros import packed, trajectory
 from cocpg_ros.fixed_rate import FixedRateLoop, GIL_SWITCH_INTERVAL_S, run_node
 from cocpg_ros.handoff import Handoff, HandoffTimeout
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
@@ -161,8 +161,16 @@ class CocpgNode(Node):
         # Reliable, depth 10: a controller or recorder should not lose samples it can take;
         # keep-last bounds the queue if it cannot.
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self._pub_ref = self.create_publisher(JointState, '~/reference', qos)
-        self._pub_phase = self.create_publisher(Float64, '~/phase', qos)
+        # The preview ~/trajectory and the lean mode (cocpg_ros/trajectory.py).
+        try:
+            self._preview = trajectory.from_node(self, self._ref, self._commands, qos)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        lean = self._preview.lean
+        self._pub_ref = self._pub_phase = None
+        if not lean:
+            self._pub_ref = self.create_publisher(JointState, '~/reference', qos)
+            self._pub_phase = self.create_publisher(Float64, '~/phase', qos)
         self._pub_cmd = None
         if self.get_parameter('publish_forward_command').value:
             self._pub_cmd = self.create_publisher(Float64MultiArray, '~/commands', qos)
@@ -183,7 +191,13 @@ class CocpgNode(Node):
                         packed.float64_array(len(self.joint_names)))
         # The sample loop (its statistics are read by the diagnostics timer); it takes the
         # executor's commands after each wake-up's samples.
-        self._sampler = FixedRateLoop(self, self.rate_hz, self._publish_sample, 'cocpg_loop',
+        # Lean: it wakes once per preview message and moves the reference on in a batch.
+        # Snapshots and checks do not change the reference: the preview need not fork again.
+        self._commands.read_only.update((self._ref.status, self._at_rest, self._standing_now))
+        self._sampler = FixedRateLoop(self, self._preview.message_rate_hz if lean else
+                                      self.rate_hz,
+                                      self._publish_batch if lean else self._publish_sample,
+                                      'cocpg_loop',
                                       int(self.get_parameter('realtime_priority').value),
                                       between=self._commands.drain)
         self._limit_events_seen = 0  # limit events at the last diagnostics
@@ -574,6 +588,7 @@ class CocpgNode(Node):
             if (ahead or behind) and now - self._align_since < START_ALIGN_S:
                 return 'waiting for the latest measurement'
         self._ref.restart(pose, self._walk_on_start)  # the sample thread: its own reference
+        self._preview.invalidate()
         self._publishing = True
         self._start_problem = ''
         self._start_kinds_logged = set()
@@ -661,6 +676,24 @@ class CocpgNode(Node):
         self._pub_phase.publish(p_phase.pack(data=(phase if math.isfinite(phase) else 0.0,)))
         if self._pub_cmd is not None:
             self._pub_cmd.publish(p_cmd.pack(data=pos))
+        if self._preview.enabled:
+            self._preview.after_sample(stamp_ns, pos, vel)
+
+    def _publish_batch(self, stamp_ns: int):
+        # Lean (publish_reference false): the samples up to stamp_ns in one batch.
+        if not self._publishing:
+            if not self._want_publishing or self._try_start(stamp_ns):
+                return
+        samples = self._preview.batch(stamp_ns)
+        period_ns, n = 1_000_000_000 // self.rate_hz, len(samples)
+        for i, s in enumerate(samples):
+            self._sync.record((stamp_ns - (n - 1 - i) * period_ns) * 1e-9, s.phase, s.omega)
+        last = samples[-1]
+        if last.fault and not self._fault_logged:
+            self.get_logger().error(f'holding the last safe reference: {last.fault}')
+            self._fault_logged = True
+        if self._pub_cmd is not None:
+            self._pub_cmd.publish(self._packed[2].pack(data=last.position))
 
     # -- diagnostics -----------------------------------------------------------------------
 

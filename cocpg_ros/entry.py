@@ -49,6 +49,11 @@ def daq_node() -> int:
     return _run('cocpg_ros.daq_node')
 
 
+def preview_follower() -> int:
+    """Run the example controller of the preview (cocpg_ros/preview_follower.py)."""
+    return _run('cocpg_ros.preview_follower')
+
+
 def cocpg() -> int:
     """Run the cocpg command line (cocpg_ros.cli.main)."""
     return _run('cocpg_ros.cli')

@@ -86,6 +86,10 @@ class Handoff:
         self._owner_ident: Optional[int] = None
         self.applied = 0  # commands run by the owner thread
         self.failed = 0  # posted commands that raised
+        # Commands that may have changed the owned object: every one run, except those whose
+        # function is in read_only (snapshots, checks), which the owner can tell apart.
+        self.changes = 0
+        self.read_only = set()
         self.waits = deque(maxlen=WAITS_KEPT)  # call(): from queued to done (s)
 
     # -- the owner thread ----------------------------------------------------------------
@@ -164,6 +168,8 @@ class Handoff:
 
     def _run(self, cmd: Command, waited: bool) -> None:
         cmd.run()
+        if cmd.fn not in self.read_only:
+            self.changes += 1
         if cmd.error is not None and not waited:
             self.failed += 1
             if self._on_error is not None:

@@ -26,6 +26,11 @@ from cocpg_core.params import PARAM_SPECS
 from cocpg_core.reference import DEFAULT_STANDING_POSE
 from cocpg_core.sync import SYNC_SPECS
 
+# The preview's ranges (cocpg_ros/trajectory.py keeps its own copy: no ROS import here).
+TRAJECTORY_RATE_RANGE = (1, 500)  # Hz
+HORIZON_RANGE = (0.01, 2.0)  # s
+STEP_RANGE = (0.001, 0.1)  # s
+
 NODE_NAME = 'cocpg'
 KINDS = ('double', 'integer', 'bool', 'string', 'double_array', 'string_array')
 PER_JOINT = 'per joint: ' + ', '.join(JOINTS)
@@ -185,6 +190,23 @@ NODE_PARAMS: Tuple[NodeParam, ...] = tuple(_model_rows()) + (
               'standing pose, or the measured pose on /daq/joint_states (remappable) at zero '
               'speed; with measured, nothing is published until a recent measurement inside '
               'position_limits has arrived; ' + ' | '.join(START_POSES), read_only=True),
+    NodeParam('publish_reference', 'bool', True,
+              'publish ~/reference and ~/phase at rate_hz; false (lean): neither, the model '
+              'stepped in batches of one trajectory message each, ~/trajectory and '
+              '~/commands still published', read_only=True),
+    NodeParam('trajectory.enabled', 'bool', False,
+              'publish ~/trajectory (trajectory_msgs/JointTrajectory): the next '
+              'trajectory.horizon_s of the reference, positions, velocities, accelerations',
+              read_only=True),
+    NodeParam('trajectory.rate_hz', 'integer', 100,
+              'messages per second on ~/trajectory (a divisor of rate_hz)', 'Hz',
+              *TRAJECTORY_RATE_RANGE, read_only=True),
+    NodeParam('trajectory.horizon_s', 'double', 0.2,
+              'how far each ~/trajectory message reaches beyond its first point', 's',
+              *HORIZON_RANGE, read_only=True),
+    NodeParam('trajectory.step_s', 'double', 0.01,
+              'spacing of the points of ~/trajectory (a whole number of samples)', 's',
+              *STEP_RANGE, read_only=True),
     NodeParam('allow_widening_limits', 'bool', False,
               'let live changes widen position_limits, max_velocity and max_acceleration '
               '(bench work only); by default live changes may only narrow them',

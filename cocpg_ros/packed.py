@@ -43,7 +43,9 @@ def canonical(msg) -> bytes:
     module = type(msg).__module__.split('.')
     typename = f'{module[0]}/{module[1]}/{type(msg).__name__}'
     raw = serialize_message(msg)
-    for n in range(len(raw), max(len(raw) - 64, 4), -1):
+    # The stray tail grows with the message (161 bytes of 2916 for a JointTrajectory of 21
+    # points): look as far back as an eighth of it.
+    for n in range(len(raw), max(len(raw) - max(64, len(raw) // 8), 4), -1):
         try:
             back = store.deserialize_cdr(raw[:n], typename)
         except Exception:  # noqa: B902 - a wrong length, of whatever kind rosbags says

@@ -42,6 +42,12 @@ cocpg:
     realtime_priority: 0       # SCHED_FIFO priority of the sample thread (0: normal; read-only)
     start_pose: standing       # or measured: start from the pose on /daq/joint_states (read-only)
     allow_widening_limits: false  # live limit changes may only narrow (true: bench work; read-only)
+    # Controller-ready output (docs/NODE.md, "With ros2_control"); all read-only.
+    publish_reference: true    # ~/reference and ~/phase per sample (false: lean, batches)
+    trajectory.enabled: false  # ~/trajectory: the reference's next horizon_s (JointTrajectory)
+    trajectory.rate_hz: 100    # Hz: messages per second (divides rate_hz)
+    trajectory.horizon_s: 0.2  # s: how far each message reaches beyond its first point
+    trajectory.step_s: 0.01    # s: spacing of the points (whole samples)
 
     # Sync with the wearer (docs/NODE.md, "Sync with the wearer"): lock omega and the phase
     # to the measured hip on /daq/joint_states.  All live; ranges in each descriptor.

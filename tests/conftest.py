@@ -22,7 +22,7 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 80))
 # The shipped Fast DDS profile (discovery within a fraction of a second), for the tests'
 # own nodes and every process they start, unless the environment names one already.
-from cocpg_ros import dds_profile  # noqa: E402 - needs ROOT on sys.path
+from cocpg_ros import dds_profile  # noqa: E402, I100 - needs ROOT on sys.path
 os.environ.update(dds_profile.settings())
 SHARED = os.path.join(os.path.dirname(ROOT), 'shared')
 GAITPRINT_CSV = os.path.join(SHARED, 'gait-data', 'gaitprint', 'healthy_young.csv')
