@@ -1,8 +1,8 @@
 """
 preview_follower: an example controller that consumes ``~/trajectory`` at a rate of its own.
 
-``ros2 run cocpg_ros preview_follower [--ros-args -p rate_hz:=500 -r
-trajectory:=/cocpg/trajectory]``
+``ros2 run cocpg_ros preview_follower [--ros-args -p rate_hz:=500.0 -p max_age_s:=0.05
+-r trajectory:=/cocpg/trajectory]``
 
 What a lab's own control loop does with the preview (docs/NODE.md, "With ros2_control"):
 it keeps the newest ``trajectory_msgs/JointTrajectory`` it received and, at each tick of its
@@ -12,9 +12,11 @@ velocities and accelerations (what joint_trajectory_controller's spline does).  
 message replaces the older one as soon as it arrives (the newest preview supersedes).  It
 publishes the result on ``~/command`` (sensor_msgs/JointState: position rad, velocity rad/s,
 ``header.stamp`` the time evaluated) where a motor driver would take it.  Before the first
-message, and once the newest message no longer covers the time (the generator stopped or
-its messages stopped coming), it publishes nothing: holding the last command is the
-driver's business, and a preview that ran out is never extrapolated.
+message, once the newest message no longer covers the time, and once it is older than
+``max_age_s`` (default 0.05 s: five messages missed), it publishes nothing: holding the last
+command is the driver's business.  The age bound matters when the generator stalls: its
+reference then resumes from the state it held (docs/NODE.md, "Timing"), and a follower that
+ran on along the old preview for its whole horizon would be that far ahead of it.
 """
 
 import sys
@@ -95,6 +97,10 @@ class PreviewFollower(Node):
         rate = self.declare_parameter('rate_hz', 500.0).value
         if not 1.0 <= float(rate) <= 2000.0:
             raise ValueError(f'rate_hz must be 1 to 2000 Hz, got {rate}')
+        max_age = self.declare_parameter('max_age_s', 0.05).value
+        if not 0.0 < float(max_age) <= 10.0:
+            raise ValueError(f'max_age_s must be in (0, 10] s, got {max_age}')
+        self._max_age_ns = int(float(max_age) * 1e9)
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._preview: Optional[Preview] = None
         self.received = 0
@@ -112,6 +118,8 @@ class PreviewFollower(Node):
         if pv is None:
             return
         t_ns = self.get_clock().now().nanoseconds
+        if t_ns - pv.start_ns > self._max_age_ns:
+            return
         got = pv.sample(t_ns)
         if got is None:
             return

@@ -2,12 +2,19 @@
 Launch the COCPG generator (cocpg_node, node name ``cocpg``) with a params file.
 
 ``ros2 launch cocpg_ros cocpg.launch.py [params_file:=FILE] [sync:=true|false]
-[use_sim_time:=true|false] [namespace:=NS] [lifecycle:=true [autostart:=true|false]]``
+[trajectory:=true|false] [lean:=true|false] [use_sim_time:=true|false] [namespace:=NS]
+[lifecycle:=true [autostart:=true|false]]``
 
 - ``params_file``: the ROS params file (default: the shipped config/cocpg.yaml; ``cocpg fit``
   writes one for a wearer).
 - ``sync``: ``true`` or ``false`` sets ``sync.enabled`` (lock to the measured gait on
   ``daq/joint_states``); empty (the default) keeps what the params file says.
+- ``trajectory``: ``true`` or ``false`` sets ``trajectory.enabled`` (the preview
+  ``~/trajectory`` for joint_trajectory_controller or a loop of the lab's own); empty keeps
+  the params file's.
+- ``lean``: ``true`` sets ``publish_reference: false`` (no ``~/reference`` or ``~/phase``
+  per sample: the model stepped in batches, ``~/trajectory`` and ``~/commands`` go on),
+  ``false`` sets it true; empty keeps the params file's.
 - ``use_sim_time``: follow /clock (the node says so in its log while it waits for it).
 - ``namespace``: run the node as ``/NS/cocpg`` (its topics ``/NS/cocpg/reference``, ...) and
   listen for the measured gait on ``/NS/daq/joint_states``; ``/diagnostics`` and ``/clock``
@@ -100,6 +107,12 @@ def generator(context, *args, **kwargs):
     sync = boolean(context, 'sync', allow_empty=True)
     if sync is not None:
         overrides['sync.enabled'] = sync
+    preview = boolean(context, 'trajectory', allow_empty=True)
+    if preview is not None:
+        overrides['trajectory.enabled'] = preview
+    lean = boolean(context, 'lean', allow_empty=True)
+    if lean is not None:
+        overrides['publish_reference'] = not lean
     parameters.append(overrides)
     remappings = []
     if ns:  # the measured gait of this namespace (relative: resolved in it)
@@ -143,6 +156,12 @@ def declare_arguments():
         DeclareLaunchArgument('sync', default_value='', description=(
             'true/false: sync.enabled (lock to the measured gait); empty: as the params file '
             'says')),
+        DeclareLaunchArgument('trajectory', default_value='', description=(
+            'true/false: trajectory.enabled (the preview ~/trajectory); empty: as the params '
+            'file says')),
+        DeclareLaunchArgument('lean', default_value='', description=(
+            'true: publish_reference false (no ~/reference or ~/phase per sample); false: '
+            'true; empty: as the params file says')),
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='follow /clock instead of the system clock'),
         DeclareLaunchArgument('namespace', default_value='', description=(

@@ -49,7 +49,7 @@ PROCESS_MODULES = frozenset({
     'test_bad_bags', 'test_bags', 'test_cli', 'test_colcon', 'test_daq_node', 'test_demo',
     'test_evaluate_cli', 'test_hardening_params', 'test_hardening_services', 'test_long_run',
     'test_node', 'test_node_simtime', 'test_node_startup', 'test_node_sync',
-    'test_process_faults', 'test_recorder',
+    'test_process_faults', 'test_recorder', 'test_trajectory',
 })
 # Modules that run a real-time loop or a node in the test's own process: timed like the
 # process tests, so they run with them (``ros``), never beside them at low priority.
