@@ -77,6 +77,9 @@ SLOW_TESTS = frozenset({
     'test_without_rephase_the_same_error_is_waited_out_at_acquire_slowdown',
     'test_a_step_of_speed_is_in_the_cadence_estimate_within_3_percent_in_3_strides',
     'test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estimate',
+    # the look-ahead against plain ticking through every kind of command (test_lookahead.py)
+    'test_a_fork_ticks_exactly_as_the_reference_through_every_kind_of_change',
+    'test_lean_batches_give_the_samples_of_ticking_and_follow_each_command',
 })
 
 

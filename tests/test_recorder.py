@@ -191,3 +191,49 @@ def test_a_topic_that_appears_later_is_announced_and_picked_up(tmp_path):
     first = int(stamps.min()) // 1000
     assert first < 1500, f'picked up {first} ms after the first message'
     assert np.array_equal(np.sort(stamps), stamps.min() + np.arange(len(stamps)) * 1000)
+
+
+def test_a_topic_is_recorded_once_its_publisher_matches_and_a_silent_one_is_warned(tmp_path):
+    # In this process: a publisher that matches and sends nothing, one whose QoS does not
+    # match the recorder's (best effort: the recorder asks for reliable), and the recorder.
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from cocpg_ros.recorder import NO_DATA_WARN_S, Recorder
+    from sensor_msgs.msg import JointState
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node('recorder_under_test', context=ctx)
+    other = Node('silent_publishers', context=ctx)
+    other.create_publisher(JointState, '/silent', 10)
+    other.create_publisher(JointState, '/mismatched',
+                           QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    executor.add_node(other)
+    lines = []
+    try:
+        rec = Recorder(node, str(tmp_path / 'bag'), ['/silent', '/mismatched'],
+                       announce=lines.append)
+        t_end = time.monotonic() + 5.0
+        while time.monotonic() < t_end and not any('warning: /silent' in x for x in lines):
+            executor.spin_once(timeout_sec=0.05)
+        time.sleep(0.5)
+        for _ in range(10):
+            executor.spin_once(timeout_sec=0.05)
+        rec.close()
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        other.destroy_node()
+        rclpy.shutdown(context=ctx)
+    text = '\n'.join(lines)
+    assert 'subscribed to /silent' in text and 'subscribed to /mismatched' in text, text
+    assert 'recording /silent (sensor_msgs/msg/JointState)' in text, text
+    assert 'recording /mismatched' not in text, text  # seen in the graph, never matched
+    warned = [x for x in lines if x.startswith('warning: /silent has a matched publisher')]
+    assert len(warned) == 1, text
+    assert rec.silent['/silent'] > NO_DATA_WARN_S
+    assert '/mismatched' not in rec.silent

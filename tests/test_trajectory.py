@@ -93,7 +93,8 @@ def preview_node():
 class TestPreview:
     """One node with the preview and the follower, shared by these tests (in this order)."""
 
-    def test_every_preview_reaches_0_19_s_at_100_hz_and_matches_the_later_reference(self, preview_node):
+    def test_every_preview_reaches_0_19_s_at_100_hz_and_matches_the_later_reference(
+            self, preview_node):
         proc, probe, rec = preview_node
         time.sleep(0.5)  # the last previews' horizons pass
         ref, traj = probe.snapshot(rec['ref']), probe.snapshot(rec['traj'])
@@ -109,7 +110,6 @@ class TestPreview:
         assert n_msg > 50 and n_pts > 500, (n_msg, n_pts)
         assert err_p <= POS_TOL and err_v <= VEL_TOL, (np.degrees(err_p), err_v)
         assert_within(traj, config_limits(), 'default limits')
-
 
     def test_the_example_controller_tracks_the_1_khz_reference_within_0_2_deg(self, preview_node):
         proc, probe, rec = preview_node
@@ -129,8 +129,8 @@ class TestPreview:
         err = np.abs(p_cmd[inside] - want).max()
         assert err <= POS_TOL, np.degrees(err)
 
-
-    def test_after_a_change_later_previews_supersede_and_stay_within_the_new_limits(self, preview_node):
+    def test_after_a_change_later_previews_supersede_and_stay_within_the_new_limits(
+            self, preview_node):
         proc, probe, rec = preview_node
         client = probe.params()
         narrowed = [3.0, 3.0, 8.0, 8.0]
@@ -153,7 +153,7 @@ class TestPreview:
 
 @pytest.fixture(scope='module')
 def lean_node():
-    """A lean cocpg_node (publish_reference false) with the preview and ~/commands."""
+    """Run a lean cocpg_node (publish_reference false) with the preview and ~/commands."""
     proc = start_node('-p', 'trajectory.enabled:=true', '-p', 'publish_reference:=false',
                       '-p', 'publish_forward_command:=true')
     probe = Probe('probe_lean')
