@@ -33,7 +33,13 @@ a baseline at the same rates, each configuration in its own node process, in one
    the sample thread) and ``~/enable true`` (a no-op command: the round trip alone), and
    records each call's round trip; its median and p99 are reported.  The lateness and
    receive delays are then those of a node taking commands.
-7. Targets at 1 kHz, PASS or FAIL: rate >= 999.5 Hz (both the received and the stamp rate),
+7. With ``--lean``: instead of the above, the lean mode against the bare timer, in one run:
+   ``--repeats`` alternating pairs of (bare rclpy timer at 1 kHz, cocpg_node with
+   ``publish_reference:=false trajectory.enabled:=true``), each ``--duration`` s after the
+   warm-up; a subscriber process (``--role lean_subscriber``) counts what arrives on
+   ``/cocpg/reference`` (must be nothing) and on ``/cocpg/trajectory``.  Reported: CPU of
+   each trial, the ratio of the medians (target <= 0.10), the messages received.
+8. Targets at 1 kHz, PASS or FAIL: rate >= 999.5 Hz (both the received and the stamp rate),
    node-side p99 lateness <= 200 us (median over diagnostics messages), CPU <= 25 % of one
    core.
 
@@ -167,6 +173,113 @@ def run_subscriber(out_dir, topic):
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+# -- lean roles -----------------------------------------------------------------------------
+
+def run_lean_subscriber(out_dir):
+    """Count ``/cocpg/reference`` and ``/cocpg/trajectory`` until SIGINT; ``counts.npy``."""
+    from trajectory_msgs.msg import JointTrajectory
+    rclpy.init()
+    node = Node('bench_lean_subscriber')
+    counts = [0, 0]
+    ready_path = os.path.join(out_dir, 'ready')
+
+    def on_ref(msg):
+        counts[0] += 1
+
+    def on_traj(msg):
+        if not counts[1]:
+            open(ready_path, 'w').close()
+        counts[1] += 1
+
+    qos = QoSProfile(depth=SUB_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(JointState, NODE_TOPIC, on_ref, qos)
+    node.create_subscription(JointTrajectory, '/cocpg/trajectory', on_traj, qos)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        np.save(os.path.join(out_dir, 'counts.npy'), np.array(counts, dtype=np.int64))
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+LEAN_PARAMS = ('publish_reference:=false', 'trajectory.enabled:=true')
+
+
+def measure_lean(duration, warmup, tmp, n, node_params=()):
+    """Run the lean node beside a counting subscriber; return its CPU and the counts."""
+    out = os.path.join(tmp, f'lean_{n}')
+    os.makedirs(out)
+    env = child_env()
+    me = os.path.abspath(__file__)
+    cmd = [sys.executable, '-m', 'cocpg_ros.cocpg_node', '--ros-args', '--params-file',
+           CONFIG]
+    for p in LEAN_PARAMS + tuple(node_params):
+        cmd += ['-p', p]
+    with open(os.path.join(out, 'subscriber.log'), 'w') as f:
+        sub = subprocess.Popen([sys.executable, me, '--role', 'lean_subscriber', '--out', out],
+                               env=env, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
+    log = os.path.join(out, 'lean.log')
+    with open(log, 'w') as f:
+        pub = subprocess.Popen(cmd, env=env, cwd=ROOT, stdout=f, stderr=subprocess.STDOUT)
+    try:
+        start = time.monotonic()
+        while not os.path.exists(os.path.join(out, 'ready')):
+            if pub.poll() is not None or time.monotonic() - start > READY_TIMEOUT_S:
+                raise RuntimeError(f'lean node: no /cocpg/trajectory\n{tail(log)}')
+            time.sleep(0.05)
+        time.sleep(warmup)
+        c0, m0 = cpu_seconds(pub.pid), time.monotonic()
+        time.sleep(duration)
+        c1, m1 = cpu_seconds(pub.pid), time.monotonic()
+    finally:
+        stop(pub, 'lean node')
+        time.sleep(0.5)
+        stop(sub, 'lean subscriber')
+    counts = np.load(os.path.join(out, 'counts.npy'))
+    return {'cpu': 100.0 * (c1 - c0) / (m1 - m0), 'reference': int(counts[0]),
+            'trajectory': int(counts[1]), 'load': os.getloadavg()[0]}
+
+
+def run_lean_comparison(args, tmp):
+    """Alternate the bare timer and the lean node; print the table; 0 if the target met."""
+    base, lean = [], []
+    for r in range(args.repeats):
+        for kind in (('baseline', 'lean') if r % 2 == 0 else ('lean', 'baseline')):
+            if kind == 'baseline':
+                m = analyse(measure('baseline', 1000, args.duration, args.warmup, tmp), 1000)
+                base.append({'cpu': m['cpu'], 'load': os.getloadavg()[0]})
+            else:
+                lean.append(measure_lean(args.duration, args.warmup, tmp, r, args.node_param))
+            progress(f'{kind}: CPU {(base if kind == "baseline" else lean)[-1]["cpu"]:.2f} %')
+    b = float(np.median([m['cpu'] for m in base]))
+    ln = float(np.median([m['cpu'] for m in lean]))
+    print('## Lean mode: CPU against a bare 1 kHz timer')
+    print()
+    print(f'{args.repeats} alternating pairs of {args.duration:g} s; cocpg_node with '
+          f'{" ".join(LEAN_PARAMS + tuple(args.node_param))} (config/cocpg.yaml otherwise).')
+    print()
+    print('| configuration | CPU per trial (% of one core) | median | load per trial |')
+    print('| --- | --- | ---: | --- |')
+    for name, ms in (('bare rclpy timer, 1 kHz JointState', base),
+                     ('cocpg_node lean, ~/trajectory at 100 Hz', lean)):
+        cpus = ', '.join(format(m['cpu'], '.2f') for m in ms)
+        loads = ', '.join(format(m['load'], '.2f') for m in ms)
+        med = float(np.median([m['cpu'] for m in ms]))
+        print(f'| {name} | {cpus} | {med:.2f} | {loads} |')
+    print()
+    print(f'- ratio lean / bare timer (medians): {ln / b:.3f} (target <= 0.10: '
+          f'{"PASS" if ln / b <= 0.10 else "FAIL"})')
+    print(f'- samples received on /cocpg/reference: {sum(m["reference"] for m in lean)}; '
+          f'/cocpg/trajectory: {", ".join(str(m["trajectory"]) for m in lean)} messages per '
+          'trial (warm-up and window)')
+    return 0 if ln / b <= 0.10 and not any(m['reference'] for m in lean) else 1
 
 
 # -- baseline role --------------------------------------------------------------------------
@@ -664,8 +777,11 @@ def main(argv=None):
     parser.add_argument('--with-daq', action='store_true',
                         help='run daq_node beside cocpg_node (and --kinds old), not counted; '
                         'with --node-param sync.enabled:=true the node syncs to it')
+    parser.add_argument('--lean', action='store_true',
+                        help='measure the lean mode (publish_reference:=false, the preview on) '
+                        'against the bare 1 kHz timer instead (--repeats pairs)')
     parser.add_argument('--role', choices=('main', 'subscriber', 'baseline', 'floor',
-                                           'commander'),
+                                           'commander', 'lean_subscriber'),
                         default='main',
                         help=argparse.SUPPRESS)
     parser.add_argument('--out', help=argparse.SUPPRESS)
@@ -680,6 +796,11 @@ def main(argv=None):
         return run_floor(int(args.rate), args.out)
     if args.role == 'commander':
         return run_commander(args.rate, args.out)
+    if args.role == 'lean_subscriber':
+        return run_lean_subscriber(args.out)
+    if args.lean:
+        with tempfile.TemporaryDirectory(prefix='bench_lean_') as tmp:
+            return run_lean_comparison(args, tmp)
 
     OLD_TREE[0] = os.path.abspath(args.old_tree) if args.old_tree else ''
     if 'old' in args.kinds and not OLD_TREE[0]:
