@@ -245,3 +245,35 @@ def test_ros2_run_nodes_stop_on_ctrl_c(workspace, tmp_path):
         assert started.proc.returncode == 0, f'{what}: {started.proc.returncode}: {out}'
         assert 'Traceback' not in out and 'KeyboardInterrupt' not in out, out
     assert max(times) < 5.0, times
+
+
+def test_launch_arguments_trajectory_and_lean_and_the_follower_under_ros2_run(
+        workspace, tmp_path):
+    from trajectory_msgs.msg import JointTrajectory
+    launch = Started(workspace, 'ros2 launch cocpg_ros cocpg.launch.py trajectory:=true '
+                     'lean:=true', tmp_path / 'l.log')
+    follower = Started(workspace, 'ros2 run cocpg_ros preview_follower --ros-args -r '
+                       'trajectory:=/cocpg/trajectory', tmp_path / 'f.log')
+    probe = Probe('probe_launch_lean')
+    try:
+        ref = probe.record(JointState, '/cocpg/reference', joint_state)
+        traj = probe.record(JointTrajectory, '/cocpg/trajectory', lambda m: len(m.points))
+        cmd = probe.record(JointState, '/preview_follower/command', joint_state)
+        probe.wait_for(lambda: len(probe.snapshot(traj)) > 100
+                       and len(probe.snapshot(cmd)) > 200, 60.0, 'previews and commands')
+        assert probe.node.count_publishers('/cocpg/reference') == 0
+        ros2(workspace, 'param get /cocpg publish_reference --no-daemon',
+             expect='Boolean value is: False')
+        times = [follower.ctrl_c(), launch.ctrl_c()]
+        got_ref = probe.snapshot(ref)
+        points = {n for _, n in probe.snapshot(traj)}
+    finally:
+        probe.close()
+        follower.kill()
+        launch.kill()
+    assert_all_finished_cleanly(launch, 1)
+    out = follower.output()
+    assert follower.proc.returncode == 0 and 'Traceback' not in out, out[-3000:]
+    assert not got_ref, 'lean:=true published on ~/reference'
+    assert points == {21}, points  # horizon 0.2 s, a point every 0.01 s
+    assert max(times) < 5.0, times
