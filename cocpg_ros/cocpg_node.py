@@ -628,13 +628,12 @@ class CocpgNode(Node):
 
         Called by the first spin (``rclpy.spin(node)``, any executor) or by run_node.  Lowers
         the process's GIL switch interval to ``GIL_SWITCH_INTERVAL_S`` if it is longer (the
-        sample thread shares the GIL with every executor thread of the process); not in
-        lean mode, whose batches would keep a waiting executor thread switching.
+        sample thread shares the GIL with every executor thread of the process).
         """
         self._autostart.cancel()
         if self._sampler.running and self._sampler.alive:
             return
-        if sys.getswitchinterval() > GIL_SWITCH_INTERVAL_S and not self._preview.lean:
+        if sys.getswitchinterval() > GIL_SWITCH_INTERVAL_S:
             sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self._sampler.start()
         if self._pool is None:
