@@ -55,6 +55,19 @@ def compare(previews, reference, since_ns=0):
     return n_msg, n_pts, err_p, err_v
 
 
+def caught_up(probe, rec, until_ns=None):
+    """
+    Wait until the recorded reference reaches the end of the previews (or ``until_ns``).
+
+    On a loaded machine the probe takes the 1 kHz stream later than the 100 Hz previews.
+    """
+    traj = probe.snapshot(rec['traj'])
+    if until_ns is None:
+        until_ns = traj[-1][1][0] + int(traj[-1][1][1][-1])
+    probe.wait_stamped(rec['ref'], until_ns, timeout=30.0, what='the reference to catch up')
+    return probe.snapshot(rec['ref']), traj
+
+
 def assert_within(previews, limits, what):
     """Every point of every preview within the position, speed and acceleration limits."""
     lo, hi = np.array(limits.lower), np.array(limits.upper)
@@ -96,8 +109,7 @@ class TestPreview:
     def test_every_preview_reaches_0_19_s_at_100_hz_and_matches_the_later_reference(
             self, preview_node):
         proc, probe, rec = preview_node
-        time.sleep(0.5)  # the last previews' horizons pass
-        ref, traj = probe.snapshot(rec['ref']), probe.snapshot(rec['traj'])
+        ref, traj = caught_up(probe, rec)
         stamps = np.array([m[0] for _, m in traj])
         steps = np.diff(stamps)
         assert np.median(steps) == STEP_NS and np.mean(steps == STEP_NS) > 0.95, steps
@@ -137,8 +149,9 @@ class TestPreview:
         results = probe.set_params(client, omega=1.25, max_velocity=narrowed)
         assert all(r.successful for r in results), results
         applied_ns = time.time_ns()  # the answer comes once the sample thread applied them
-        time.sleep(2.0)
-        ref, traj = probe.snapshot(rec['ref']), probe.snapshot(rec['traj'])
+        probe.wait_for(lambda: (probe.last(rec['traj']) or (0, (0,)))[1][0]
+                       > applied_ns + 1_500_000_000, 30.0, 'previews after the change')
+        ref, traj = caught_up(probe, rec)
         after = [m for m in traj if m[1][0] >= applied_ns + STEP_NS]
         assert len(after) > 50, len(after)
         n_msg, n_pts, err_p, err_v = compare(after, ref)
@@ -178,7 +191,9 @@ def test_lean_publishes_no_reference_and_its_previews_are_continuous_and_stop(le
     ok = probe.call(SetBool, '/cocpg/enable', SetBool.Request(data=False))
     assert ok.success, ok.message
     stop_ns = time.time_ns()
-    time.sleep(2.0)  # transition_time 1 s, and the last previews' horizons
+    # transition_time 1 s, and the last previews' horizons
+    probe.wait_for(lambda: (probe.last(rec['traj']) or (0, (0,)))[1][0]
+                   > stop_ns + 1_600_000_000, 30.0, 'previews 1.6 s after the stop')
     traj = probe.snapshot(rec['traj'])
     assert not probe.snapshot(rec['ref']), 'a sample on ~/reference in lean mode'
     assert len(probe.snapshot(rec['cmd'])) > 150, 'no ~/commands'
