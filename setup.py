@@ -26,7 +26,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         (share, ['package.xml']),
-        (os.path.join(share, 'config'), glob.glob('config/*.yaml')),
+        (os.path.join(share, 'config'), glob.glob('config/*.yaml') + glob.glob('config/*.xml')),
         (os.path.join(share, 'launch'), glob.glob('launch/*.py')),
     ] + tree(share, 'bags'),
     install_requires=['setuptools'],
@@ -44,6 +44,7 @@ setup(
             'cocpg_node = cocpg_ros.entry:cocpg_node',
             'cocpg_lifecycle_node = cocpg_ros.entry:cocpg_lifecycle_node',
             'daq_node = cocpg_ros.entry:daq_node',
+            'preview_follower = cocpg_ros.entry:preview_follower',
         ],
     },
 )

@@ -2,12 +2,19 @@
 Launch the COCPG generator (cocpg_node, node name ``cocpg``) with a params file.
 
 ``ros2 launch cocpg_ros cocpg.launch.py [params_file:=FILE] [sync:=true|false]
-[use_sim_time:=true|false] [namespace:=NS] [lifecycle:=true [autostart:=true|false]]``
+[trajectory:=true|false] [lean:=true|false] [use_sim_time:=true|false] [namespace:=NS]
+[lifecycle:=true [autostart:=true|false]]``
 
 - ``params_file``: the ROS params file (default: the shipped config/cocpg.yaml; ``cocpg fit``
   writes one for a wearer).
 - ``sync``: ``true`` or ``false`` sets ``sync.enabled`` (lock to the measured gait on
   ``daq/joint_states``); empty (the default) keeps what the params file says.
+- ``trajectory``: ``true`` or ``false`` sets ``trajectory.enabled`` (the preview
+  ``~/trajectory`` for joint_trajectory_controller or a loop of the lab's own); empty keeps
+  the params file's.
+- ``lean``: ``true`` sets ``publish_reference: false`` (no ``~/reference`` or ``~/phase``
+  per sample: the model stepped in batches, ``~/trajectory`` and ``~/commands`` go on),
+  ``false`` sets it true; empty keeps the params file's.
 - ``use_sim_time``: follow /clock (the node says so in its log while it waits for it).
 - ``namespace``: run the node as ``/NS/cocpg`` (its topics ``/NS/cocpg/reference``, ...) and
   listen for the measured gait on ``/NS/daq/joint_states``; ``/diagnostics`` and ``/clock``
@@ -19,6 +26,10 @@ Launch the COCPG generator (cocpg_node, node name ``cocpg``) with a params file.
   ``... activate``.  An activation refused (``start_pose: measured`` without a usable
   measurement) leaves it inactive: activate it by hand once the measurement is there.
 
+DDS: unless FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE is set (a
+DDS configuration of the user's own, kept as it is), the processes get the shipped Fast DDS
+profile config/fastdds.xml (discovery within a fraction of a second; docs/NODE.md).
+
 Stopping: Ctrl-C (or launch's own SIGINT) makes the node blend to the standing pose within
 at most 2 s, publishing all along, then exit 0 (``process has finished cleanly``).
 """
@@ -26,7 +37,7 @@ at most 2 s, publishing all along, then exit 0 (``process has finished cleanly``
 import os
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 import yaml
@@ -34,6 +45,18 @@ import yaml
 SHARE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # installed or source
 NODE_NAME = 'cocpg'
 BOOLEANS = {'true': True, 'false': False}
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+# Loaded by Fast DDS from the working directory by itself: the user's, too.
+WORKING_DIRECTORY_PROFILES = ('DEFAULT_FASTRTPS_PROFILES.xml', 'DEFAULT_FASTDDS_PROFILES.xml')
+DDS_PROFILE = os.path.join(SHARE, 'config', 'fastdds.xml')
+
+
+def dds_profile():
+    """Return the actions that set the shipped Fast DDS profile, unless the user has one."""
+    if (any(os.environ.get(n) for n in PROFILE_VARIABLES) or not os.path.isfile(DDS_PROFILE)
+            or any(os.path.isfile(n) for n in WORKING_DIRECTORY_PROFILES)):
+        return []
+    return [SetEnvironmentVariable(n, DDS_PROFILE) for n in PROFILE_VARIABLES]
 
 
 def namespace_of(context) -> str:
@@ -84,6 +107,12 @@ def generator(context, *args, **kwargs):
     sync = boolean(context, 'sync', allow_empty=True)
     if sync is not None:
         overrides['sync.enabled'] = sync
+    preview = boolean(context, 'trajectory', allow_empty=True)
+    if preview is not None:
+        overrides['trajectory.enabled'] = preview
+    lean = boolean(context, 'lean', allow_empty=True)
+    if lean is not None:
+        overrides['publish_reference'] = not lean
     parameters.append(overrides)
     remappings = []
     if ns:  # the measured gait of this namespace (relative: resolved in it)
@@ -127,6 +156,12 @@ def declare_arguments():
         DeclareLaunchArgument('sync', default_value='', description=(
             'true/false: sync.enabled (lock to the measured gait); empty: as the params file '
             'says')),
+        DeclareLaunchArgument('trajectory', default_value='', description=(
+            'true/false: trajectory.enabled (the preview ~/trajectory); empty: as the params '
+            'file says')),
+        DeclareLaunchArgument('lean', default_value='', description=(
+            'true: publish_reference false (no ~/reference or ~/phase per sample); false: '
+            'true; empty: as the params file says')),
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='follow /clock instead of the system clock'),
         DeclareLaunchArgument('namespace', default_value='', description=(
@@ -141,4 +176,5 @@ def declare_arguments():
 
 def generate_launch_description():
     """Return the launch description: cocpg_node with params_file (default: the shipped)."""
-    return LaunchDescription(declare_arguments() + [OpaqueFunction(function=generator)])
+    return LaunchDescription(declare_arguments() + dds_profile()
+                             + [OpaqueFunction(function=generator)])

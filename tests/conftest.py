@@ -20,6 +20,10 @@ if ROOT not in sys.path:
 # DDS stays on this machine, on a domain of the test run's own (scripts/run sets one too).
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(10 + os.getpid() % 80))
+# The shipped Fast DDS profile (discovery within a fraction of a second), for the tests'
+# own nodes and every process they start, unless the environment names one already.
+from cocpg_ros import dds_profile  # noqa: E402, I100 - needs ROOT on sys.path
+os.environ.update(dds_profile.settings())
 SHARED = os.path.join(os.path.dirname(ROOT), 'shared')
 GAITPRINT_CSV = os.path.join(SHARED, 'gait-data', 'gaitprint', 'healthy_young.csv')
 # What the package is made of; the rest of the checkout (.venv, out/, caches) stays out.
@@ -45,7 +49,7 @@ PROCESS_MODULES = frozenset({
     'test_bad_bags', 'test_bags', 'test_cli', 'test_colcon', 'test_daq_node', 'test_demo',
     'test_evaluate_cli', 'test_hardening_params', 'test_hardening_services', 'test_long_run',
     'test_node', 'test_node_simtime', 'test_node_startup', 'test_node_sync',
-    'test_process_faults', 'test_recorder',
+    'test_process_faults', 'test_recorder', 'test_trajectory',
 })
 # Modules that run a real-time loop or a node in the test's own process: timed like the
 # process tests, so they run with them (``ros``), never beside them at low priority.
@@ -75,6 +79,9 @@ SLOW_TESTS = frozenset({
     'test_without_rephase_the_same_error_is_waited_out_at_acquire_slowdown',
     'test_a_step_of_speed_is_in_the_cadence_estimate_within_3_percent_in_3_strides',
     'test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estimate',
+    # the look-ahead against plain ticking through every kind of command (test_lookahead.py)
+    'test_a_fork_ticks_exactly_as_the_reference_through_every_kind_of_change',
+    'test_lean_batches_give_the_samples_of_ticking_and_follow_each_command',
 })
 
 
