@@ -43,6 +43,11 @@ WARP_MAX_SPEED = 3.0
 KNEE_GRID = 192  # d22 values of the knee swing table, log-spaced over d22's range
 _F1 = 1.0 - 0.4 + 1.0 / 9.0  # F(1) of the warp's ramp (see _ramp)
 _G_MAX = 1.0 / _F1           # the ramp's largest slope over a unit interval
+# Over the extension the ramp is read at x ** EXTENSION_SKEW: its speed-up or slow-down comes
+# later in stance, away from the knee's loading-response flexion (high curvature) just after
+# the hip's maximum.  At b = -35 it lowers the peak knee acceleration by a quarter on the
+# default curves and on GaitPrint's (docs/MODEL.md); C2 still (the ramp is flat to x^3).
+EXTENSION_SKEW = 1.25
 IDENTITY = ((1.0,) * 4, (0.0,) * 4)  # (swing factors, offsets): the departure's
 
 
@@ -73,7 +78,7 @@ def warp(phi: float, mark: float, ext: float, shift: float) -> float:
         return phi
     u = (phi - mark) % 1.0
     if u < ext:
-        s = _ramp(u / ext)
+        s = _ramp((u / ext) ** EXTENSION_SKEW)
     else:
         s = 1.0 - _ramp((u - ext) / (1.0 - ext))
     return phi + shift * s
@@ -85,20 +90,35 @@ def warp_array(phi, mark: float, ext: float, shift: float) -> np.ndarray:
     if shift == 0.0:
         return phi
     u = (phi - mark) % 1.0
-    x = np.where(u < ext, u / ext, (u - ext) / (1.0 - ext))
+    x = np.where(u < ext, (u / ext) ** EXTENSION_SKEW, (u - ext) / (1.0 - ext))
     y = 2.0 * x - 1.0
     y4 = y ** 4
     r = 0.5 + 0.5 * y * (1.0 - 0.4 * y4 + y4 * y4 / 9.0) / _F1
     return phi + shift * np.where(u < ext, r, 1.0 - r)
 
 
+def _largest_slope(skew: float) -> float:
+    x = np.linspace(0.0, 1.0, 20001)
+    y = 2.0 * x ** skew - 1.0
+    r = 0.5 + 0.5 * y * (1.0 - 0.4 * y ** 4 + y ** 8 / 9.0) / _F1
+    return float((np.diff(r) / np.diff(x)).max())
+
+
+_G_EXT = _largest_slope(EXTENSION_SKEW)  # the extension's ramp's largest slope
+
+
 def shift_range(ext_curve: float) -> Tuple[float, float]:
     """Return the flexion shifts a curve of extension ``ext_curve`` can take (strides)."""
-    v, w, g = WARP_MIN_SPEED, WARP_MAX_SPEED, _G_MAX
-    k = (1.0 - v) / (g - 1.0 + v)      # the slowed arc stays at WARP_MIN_SPEED or faster
-    q = (w - 1.0) / (g + w - 1.0)      # the hurried arc at WARP_MAX_SPEED or slower
-    return (-min(k * ext_curve, q * (1.0 - ext_curve)),
-            min(k * (1.0 - ext_curve), q * ext_curve))
+    v, w, e = WARP_MIN_SPEED, WARP_MAX_SPEED, ext_curve
+
+    def slowed(g, arc):  # the slowed arc (length arc + d) stays at WARP_MIN_SPEED or faster
+        return (1.0 - v) * arc / (g - 1.0 + v)
+
+    def hurried(g, arc):  # the hurried arc (length arc - d) at WARP_MAX_SPEED or slower
+        return (w - 1.0) * arc / (g + w - 1.0)
+
+    return (-min(slowed(_G_EXT, e), hurried(_G_MAX, 1.0 - e)),
+            min(slowed(_G_MAX, 1.0 - e), hurried(_G_EXT, e)))
 
 
 def leg_warp(mark: float, ext_curve: float, share_shift: float) -> Tuple[float, float, float]:
