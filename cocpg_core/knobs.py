@@ -45,8 +45,8 @@ _F1 = 1.0 - 0.4 + 1.0 / 9.0  # F(1) of the warp's ramp (see _ramp)
 _G_MAX = 1.0 / _F1           # the ramp's largest slope over a unit interval
 # Over the extension the ramp is read at x ** EXTENSION_SKEW: its speed-up or slow-down comes
 # later in stance, away from the knee's loading-response flexion (high curvature) just after
-# the hip's maximum.  At b = -35 it lowers the peak knee acceleration by a quarter on the
-# default curves and on GaitPrint's (docs/MODEL.md); C2 still (the ramp is flat to x^3).
+# the hip's maximum: at b = -35 the knee's peak acceleration falls by a quarter on the
+# default curves and on GaitPrint's fit (docs/MODEL.md); C2 still (the ramp is flat to x^3).
 EXTENSION_SKEW = 1.25
 IDENTITY = ((1.0,) * 4, (0.0,) * 4)  # (swing factors, offsets): the departure's
 
