@@ -3,7 +3,8 @@
 import time
 
 from cocpg_core import analysis
-from cocpg_core.knob_effects import effect, measure, measure_angles
+from cocpg_core.compare import strides as cut_strides
+from cocpg_core.knob_effects import effect, measure
 from cocpg_core.params import CocpgParams
 from cocpg_core.reference import DEFAULT_LIMITS
 from cocpg_ros.params_file import load_model_parameters
@@ -156,19 +157,24 @@ def test_d11_and_p1_act_on_the_default_map_as_on_the_paper_map(node):
     params = CocpgParams(**load_model_parameters(CONFIG))
 
     def strides(since_ns):
-        seconds = 3.5 / params.omega  # 3.5 strides: at least 2 whole ones between crossings
+        # 4.5 strides: the mean of the whole ones without a gap in what the probe received
+        # (a loaded machine loses some; compare.strides leaves those strides out).
+        seconds = 4.5 / params.omega
         _wait_stream(node, since_ns, seconds)
         samples = _stamped_from(node, since_ns)
         stamps, pos, _ = _arrays(samples)
         keep = stamps <= seconds
-        return samples, measure_angles(stamps[keep], np.degrees(pos[keep]))
+        mean = cut_strides(stamps[keep], np.degrees(pos[keep]), min_strides=1).samples.mean(0)
+        return samples, {j: {'swing': float(np.ptp(mean[:, k])), 'mean': float(mean[:, k].mean())}
+                         for k, j in enumerate(NAMES)}
 
     _, before = strides(time.time_ns())
     ns_set = time.time_ns()
     res = probe.set_params(client, atomically=True, d11=2.0 * d11, p1=p1 + 5.0)
     assert res[0].successful, res[0].reason
-    _wait_stream(node, ns_set, TRANSITION_S + 0.3)
-    _, after = strides(time.time_ns())
+    # The set call returns once the sample thread took the change: its ramp of
+    # transition_time starts there (stamps: the node's clock, this machine's).
+    _, after = strides(time.time_ns() + int((TRANSITION_S + 0.3) * 1e9))
     _assert_no_jump(_stamped_from(node, ns_set))
     assert probe.set_params(client, atomically=True, d11=d11, p1=p1)[0].successful
     changed = params.replace(d11=2.0 * d11, p1=p1 + 5.0)
