@@ -15,10 +15,10 @@ import sys
 import time
 
 from cocpg_ros import gait_io
-from conftest import ROOT
 import numpy as np
 import pytest
-from ros_helpers import node_env
+from support.paths import ROOT
+from support.ros_helpers import node_env
 
 SEED = 20260727
 OPENSIM = os.path.join(ROOT, 'bags', 'opensim_subject01')
@@ -92,6 +92,7 @@ KINDS = ['empty_file', 'truncated', 'wrong_type', 'missing_joints', 'stamps_back
          'stamps_repeat', 'nan_angle', 'no_messages', 'unfinished']
 
 
+@pytest.mark.core
 @pytest.mark.parametrize('kind', KINDS)
 def test_read_bag_refuses_a_bad_bag_naming_it(tmp_path, kind):
     bag, words = make_bad_bag(tmp_path, kind)
@@ -111,6 +112,7 @@ def _check_outcome(path):
     return 'read'
 
 
+@pytest.mark.core
 def test_truncation_anywhere_and_corrupt_bytes_never_crash_or_hang(tmp_path):
     """Cut the shipped OpenSim bag at 60 points; flip bytes in 60 copies (seed logged)."""
     rng = np.random.default_rng(SEED)
@@ -140,6 +142,7 @@ def test_truncation_anywhere_and_corrupt_bytes_never_crash_or_hang(tmp_path):
     assert seconds < 60.0
 
 
+@pytest.mark.ros
 def test_daq_node_stops_on_each_bad_bag_with_one_line_naming_it(tmp_path):
     bags = {k: make_bad_bag(tmp_path, k) for k in KINDS}
     procs = {}

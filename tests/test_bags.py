@@ -5,9 +5,9 @@ import subprocess
 import sys
 
 from cocpg_ros import gait_io
-from conftest import GAITPRINT_CSV, ROOT, SHARED
 import numpy as np
 import pytest
+from support.paths import GAITPRINT_CSV, ROOT, SHARED
 import yaml
 
 OPENSIM = os.path.join(SHARED, 'gait-data', 'opensim-subject01')
@@ -53,6 +53,7 @@ def read_with_mcap(bag_dir):
     return out
 
 
+@pytest.mark.ros
 def test_round_trip_rosbags_and_mcap_read_the_same_samples(tmp_path):
     t, rows = small_gaitprint(tmp_path / 'walk.csv')
     out = tmp_path / 'bag'
@@ -77,6 +78,7 @@ def test_round_trip_rosbags_and_mcap_read_the_same_samples(tmp_path):
     np.testing.assert_allclose([s for s, _, _ in via_mcap], t, atol=1e-9)
 
 
+@pytest.mark.ros
 def test_joint_names_option(tmp_path):
     small_gaitprint(tmp_path / 'walk.csv')
     out = tmp_path / 'bag'
@@ -88,6 +90,7 @@ def test_joint_names_option(tmp_path):
     assert rec.angles.shape[1] == 4
 
 
+@pytest.mark.ros
 @pytest.mark.skipif(not HAVE_SHARED, reason='shared gait data not present')
 def test_opensim_knee_sign_is_flexion_positive_and_contacts_from_forces(tmp_path):
     out = tmp_path / 'os'
@@ -100,6 +103,7 @@ def test_opensim_knee_sign_is_flexion_positive_and_contacts_from_forces(tmp_path
     assert np.all(np.abs(stance - 0.64) < 0.03)  # PROVENANCE.md: 64.1 % and 63.6 % stance
 
 
+@pytest.mark.core
 @pytest.mark.skipif(not HAVE_SHARED, reason='shared gait data not present')
 @pytest.mark.parametrize('bag, source, grf', [
     ('gaitprint_healthy_young', GAITPRINT_CSV, None),
@@ -114,6 +118,7 @@ def test_shipped_bags_hold_the_source_recordings(bag, source, grf):
     assert os.path.exists(os.path.join(ROOT, 'bags', bag, 'README.md'))
 
 
+@pytest.mark.core
 @pytest.mark.skipif(not HAVE_SHARED, reason='shared gait data not present')
 def test_gaitprint_signs_match_the_source_columns():
     rec = gait_io.read_bag(os.path.join(ROOT, 'bags', 'gaitprint_healthy_young'))
@@ -124,6 +129,7 @@ def test_gaitprint_signs_match_the_source_columns():
 
 # --- bad input ------------------------------------------------------------------------------
 
+@pytest.mark.ros
 @pytest.mark.parametrize('case, words', [
     ('missing', 'cannot read'),
     ('columns', 'missing column'),
@@ -154,6 +160,7 @@ def test_bad_recordings_get_a_one_line_error(tmp_path, case, words):
     assert not (tmp_path / 'bag').exists()
 
 
+@pytest.mark.ros
 def test_existing_output_is_refused(tmp_path):
     small_gaitprint(tmp_path / 'walk.csv')
     (tmp_path / 'bag').mkdir()
@@ -173,6 +180,7 @@ def _mcap(bag):
     return next(bag.glob('*.mcap'))
 
 
+@pytest.mark.core
 @pytest.mark.parametrize('damage, words', [
     ('missing', 'no such bag'),
     ('no_metadata', 'metadata.yaml'),
@@ -200,6 +208,7 @@ def test_bad_bags_get_a_clear_error_naming_the_bag(good_bag, damage, words):
     assert words in str(e.value)
 
 
+@pytest.mark.core
 def test_bag_of_the_wrong_type_or_without_the_joints(tmp_path):
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import get_typestore, Stores

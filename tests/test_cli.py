@@ -6,10 +6,12 @@ import subprocess
 import sys
 
 from cocpg_core import analysis
-from conftest import ROOT
 import numpy as np
 import pytest
+from support.paths import ROOT
 import yaml
+
+pytestmark = pytest.mark.ros
 
 HEADER = ['time', 'right_hip', 'left_hip', 'right_knee', 'left_knee', 'x1', 'x2', 'x3', 'x4']
 

@@ -4,8 +4,10 @@ import os
 import subprocess
 import sys
 
-from conftest import copy_package
 import pytest
+from support.paths import copy_package
+
+pytestmark = pytest.mark.ros
 
 COLCON = os.path.join(os.path.dirname(sys.executable), 'colcon')
 

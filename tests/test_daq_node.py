@@ -5,13 +5,13 @@ import re
 import time
 
 from cocpg_ros.gait_io import read_bag
-from conftest import ROOT
 import numpy as np
 import pytest
-from ros_helpers import joint_state, running_node, start_node, stop_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
 from std_srvs.srv import Trigger
+from support.paths import ROOT
+from support.ros_helpers import joint_state, running_node, start_node, stop_node
 
 GAITPRINT = os.path.join(ROOT, 'bags', 'gaitprint_healthy_young')
 OPENSIM = os.path.join(ROOT, 'bags', 'opensim_subject01')
@@ -45,6 +45,7 @@ def expected(rec, start_ns, samples, speed=1.0, offset=0.0, loop=True):
                             for j in range(4)]), stamps
 
 
+@pytest.mark.ros
 class TestQuietReplay:
     """One daq_node without noise for two tests; each starts the replay anew (``~/restart``)."""
 
@@ -86,6 +87,7 @@ class TestQuietReplay:
         assert best <= 0.5 * LSB_RAD + 1e-9, best
 
 
+@pytest.mark.ros
 def test_noise_is_the_modelled_white_noise():
     rec = read_bag(GAITPRINT)
     with daq('-p', 'noise_std:=0.01') as (proc, probe):  # 10 mV = 6.25 mrad
@@ -95,6 +97,7 @@ def test_noise_is_the_modelled_white_noise():
     assert abs(err.std() / (0.01 / 1.6) - 1.0) < 0.1 and abs(err.mean()) < 1e-3
 
 
+@pytest.mark.ros
 def test_speed_and_start_offset_do_what_they_say():
     rec = read_bag(GAITPRINT)
     with daq('-p', 'noise_std:=0.0', '-p', 'speed:=1.2', '-p', 'start_offset:=10.0') as (
@@ -104,6 +107,7 @@ def test_speed_and_start_offset_do_what_they_say():
     assert np.abs(np.array([s[2] for s in samples]) - want).max() <= 0.5 * LSB_RAD + 1e-9
 
 
+@pytest.mark.ros
 def test_loop_replays_and_no_loop_stops():
     rec = read_bag(OPENSIM)  # 2.5 s
     with daq('-p', f'bag:={OPENSIM}', '-p', 'noise_std:=0.0') as (proc, probe):
@@ -117,6 +121,7 @@ def test_loop_replays_and_no_loop_stops():
     assert abs((stamps[-1] - start_ns) * 1e-9 - rec.t[-1]) < 0.01  # stopped at the end
 
 
+@pytest.mark.ros
 def test_heel_contacts_are_published():
     with daq() as (proc, probe):
         contacts = probe.record(UInt8MultiArray, '/daq/heel_contact', lambda m: list(m.data),
@@ -143,6 +148,7 @@ def _damaged(tmp_path, kind):
     return bag
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('kind', ['missing', 'truncated', 'empty', 'no_metadata'])
 def test_a_bad_bag_stops_the_node_at_once_naming_it(tmp_path, kind):
     bag = _damaged(tmp_path, kind)
@@ -159,6 +165,7 @@ def test_a_bad_bag_stops_the_node_at_once_naming_it(tmp_path, kind):
     assert time.monotonic() - t0 < 15.0
 
 
+@pytest.mark.ros
 def test_a_bag_without_the_joints_stops_the_node(tmp_path):
     proc = start_node('-p', f'bag:={OPENSIM}', '-p', 'joint_names:=[a,b,c,d]', module=MODULE)
     proc.wait(timeout=20.0)
@@ -166,6 +173,7 @@ def test_a_bag_without_the_joints_stops_the_node(tmp_path):
     assert proc.returncode == 1 and 'lacks joint' in err, err
 
 
+@pytest.mark.core
 @pytest.mark.parametrize('noise_std', [0.0, 0.001, 0.5])
 def test_the_per_sample_sensor_chain_is_the_array_one_bit_for_bit(noise_std):
     from cocpg_ros.daq_node import NOISE_BLOCK, SensorChain

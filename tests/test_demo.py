@@ -3,8 +3,11 @@
 import subprocess
 import sys
 
-from conftest import ROOT
-from ros_helpers import node_env
+import pytest
+from support.paths import ROOT
+from support.ros_helpers import node_env
+
+pytestmark = pytest.mark.ros
 
 
 def test_closed_loop_demo_fits_locks_records_and_reports(tmp_path):

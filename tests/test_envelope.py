@@ -11,8 +11,11 @@ import time
 
 import numpy as np
 import pytest
-from ros_helpers import assert_safe_stream, CONFIG, config_limits, joint_state, running_node
 from sensor_msgs.msg import JointState
+from support.ros_helpers import assert_safe_stream, CONFIG, config_limits
+from support.ros_helpers import joint_state, running_node
+
+pytestmark = pytest.mark.ros
 
 KNEE_NARROW = 2.0  # rad/s, well below the default gait's 8.2 rad/s knee peak
 

@@ -6,11 +6,11 @@ import os
 from cocpg_core.params import CocpgParams
 from cocpg_ros.gait_io import GaitRecording, write_bag
 from cocpg_ros.params_file import load_model_parameters
-from conftest import ROOT
 import numpy as np
 import pytest
-from ros_helpers import joint_state, running_node
 from sensor_msgs.msg import JointState
+from support.paths import ROOT
+from support.ros_helpers import joint_state, running_node
 from test_cli import cocpg, read_csv
 from test_fit import synthetic_gait
 
@@ -24,6 +24,7 @@ def _results_json():
         return json.load(f)
 
 
+@pytest.mark.ros
 def test_evaluate_a_recorded_reference_against_the_measured_stream(tmp_path):
     t = np.arange(0.0, 20.0, 0.005)
     meas = synthetic_gait(t)
@@ -47,6 +48,7 @@ def test_evaluate_a_recorded_reference_against_the_measured_stream(tmp_path):
     assert (tmp_path / 'e.png').read_bytes()[:4] == b'\x89PNG'
 
 
+@pytest.mark.ros
 def test_evaluate_errors_are_one_line(tmp_path):
     r = cocpg('evaluate', str(tmp_path / 'nothing'))
     assert r.returncode == 2 and r.stderr.count('\n') == 1 and 'no such bag' in r.stderr
@@ -54,6 +56,7 @@ def test_evaluate_errors_are_one_line(tmp_path):
     assert r.returncode == 2 and 'no topic /nope' in r.stderr and 'Traceback' not in r.stderr
 
 
+@pytest.mark.ros
 def test_evaluate_on_the_shipped_bag_reproduces_docs_results(tmp_path):
     out = tmp_path / 'g.json'
     r = cocpg('evaluate', GAITPRINT_BAG, '--json', str(out))
@@ -76,6 +79,7 @@ def test_evaluate_on_the_shipped_bag_reproduces_docs_results(tmp_path):
     assert f'| {ps["rms"]["right_hip"]:.2f} / {ps["rms"]["left_hip"]:.2f} |' in text
 
 
+@pytest.mark.ros
 def test_fit_writes_a_params_file_the_node_and_simulate_load(tmp_path):
     params = tmp_path / 'wearer.yaml'
     r = cocpg('fit', GAITPRINT_BAG, '-o', str(params))
@@ -119,6 +123,7 @@ def _assert_close(a, b, where=''):
         assert a == b, where
 
 
+@pytest.mark.ros
 def test_reproduce_sections_3_match_docs_results(tmp_path):
     r = cocpg('reproduce', str(tmp_path), '--bags')
     assert r.returncode == 0, r.stderr
@@ -130,6 +135,7 @@ def test_reproduce_sections_3_match_docs_results(tmp_path):
         assert (tmp_path / png).read_bytes()[:4] == b'\x89PNG'
 
 
+@pytest.mark.core
 def test_results_md_holds_the_output_of_reproduce_unchanged():
     with open(RESULTS_MD, encoding='utf-8') as f:
         text = f.read()
@@ -140,6 +146,7 @@ def test_results_md_holds_the_output_of_reproduce_unchanged():
     assert block.strip() == generated.strip()
 
 
+@pytest.mark.ros
 def test_evaluate_skip_leaves_the_blend_in_of_a_recorded_reference_out_of_its_errors(tmp_path):
     t = np.arange(0.0, 20.0, 0.005)
     meas = synthetic_gait(t)

@@ -167,6 +167,7 @@ def fitted():
     return sim, fit_cocpg(sim.t, sim.angles)
 
 
+@pytest.mark.slow
 def test_fit_recovers_the_gait_of_known_parameters(fitted):
     sim, res = fitted
     p = res.params
@@ -185,6 +186,7 @@ def test_fit_recovers_the_gait_of_known_parameters(fitted):
     assert max(ev['per_stride']['rms'].values()) < 0.2
 
 
+@pytest.mark.slow
 def test_fit_finds_per_leg_differences_where_the_data_has_them():
     true = CocpgParams(omega=0.8, a=5.2, b=18.0, c=-4.2, d11=0.07, d22=0.017, p1=5.0,
                        right_hip_gain=1.2, left_hip_gain=1 / 1.2, right_hip_offset=4.0,
@@ -199,6 +201,7 @@ def test_fit_finds_per_leg_differences_where_the_data_has_them():
     assert max(res.map.rms) < 0.2
 
 
+@pytest.mark.slow
 def test_the_fit_never_leaves_the_parameter_ranges_and_refuses_a_non_walking_rate():
     t = np.arange(0.0, 200.0, 0.01)
     slow = synthetic_gait(t * 0.05 / F)  # 0.05 strides/s: below omega's range
@@ -232,6 +235,7 @@ def test_out_of_range_offsets_move_to_the_legs_and_clipping_is_reported():
     CocpgParams(**out)
 
 
+@pytest.mark.slow
 def test_rayleigh_baseline_is_fitted_by_the_same_procedure(fitted):
     sim, cocpg = fitted
     ray = fit_rayleigh(sim.t, sim.angles)

@@ -10,6 +10,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 
+pytestmark = pytest.mark.ros  # times a real-time loop in this process
+
 
 @pytest.fixture
 def node():

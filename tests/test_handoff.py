@@ -6,6 +6,8 @@ import time
 from cocpg_ros.handoff import Command, Handoff, HandoffTimeout
 import pytest
 
+pytestmark = pytest.mark.ros  # times a real-time loop in this process
+
 
 class Owner:
     """A thread that drains a Handoff every ``period`` s, as the sample loop does."""

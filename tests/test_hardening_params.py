@@ -1,9 +1,9 @@
 """
 Parameter fuzzing of cocpg_node from two client processes at once.
 
-Two processes (``tests/fuzz_client.py params``, seeds ``SEED`` and ``SEED + 1``) send
+Two processes (``tests/support/fuzz_client.py params``, seeds ``SEED`` and ``SEED + 1``) send
 ``COUNT`` random parameter requests each while the node runs; every sample it publishes
-meanwhile must be safe (:func:`ros_helpers.assert_safe_stream`) and every rejection must
+meanwhile must be safe (:func:`support.ros_helpers.assert_safe_stream`) and every rejection must
 carry a reason.  Plus the malformed requests that used to end the node.
 """
 
@@ -17,11 +17,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterValue
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
-from ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, running_node
 from sensor_msgs.msg import JointState
+from support.paths import SUPPORT
+from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, running_node
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-FUZZ = os.path.join(HERE, 'fuzz_client.py')
+pytestmark = pytest.mark.ros
+
+FUZZ = os.path.join(SUPPORT, 'fuzz_client.py')
 SEED = 20260707
 COUNT = 300
 

@@ -1,7 +1,7 @@
 """
 Service abuse of cocpg_node from two client processes at once.
 
-Two processes (``tests/fuzz_client.py services``, seeds ``SEED`` and ``SEED + 1``) call
+Two processes (``tests/support/fuzz_client.py services``, seeds ``SEED`` and ``SEED + 1``) call
 ``~/perturb``, ``~/reset_phase`` and ``~/enable`` in all 24 orders of the four calls and in
 random bursts of up to 20 calls sent without waiting, and set the ``perturbation`` pulse to
 huge values (up to the +-50 allowed, and beyond) in between.  Every answer must carry a
@@ -11,10 +11,13 @@ message; every sample published meanwhile must be safe.
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from ros_helpers import assert_safe_stream, CONFIG, joint_state, running_node
+import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
+from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, running_node
 from test_hardening_params import diag_levels, run_clients
+
+pytestmark = pytest.mark.ros
 
 SEED = 20260717
 COUNT = 150  # calls per client, the 24 orders included

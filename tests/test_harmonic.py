@@ -9,9 +9,9 @@ from cocpg_core.normative import build_groups, PopulationDefault, read_schwartz
 from cocpg_core.output_map import curve, curve_rate, fit_curve, HARMONICS, peak_phase
 from cocpg_core.params import CocpgParams
 from cocpg_core.reference import DEFAULT_LIMITS, Reference
-from conftest import GAITPRINT_CSV, ROOT, SHARED
 import numpy as np
 import pytest
+from support.paths import GAITPRINT_CSV, ROOT, SHARED
 
 RATE = 1000.0
 DT = 1.0 / RATE

@@ -17,11 +17,13 @@ import subprocess
 import sys
 import time
 
-from conftest import copy_package
 import numpy as np
 import pytest
-from ros_helpers import joint_state, Probe
 from sensor_msgs.msg import JointState
+from support.paths import copy_package
+from support.ros_helpers import joint_state, Probe
+
+pytestmark = pytest.mark.ros
 
 VENV_BIN = os.path.dirname(sys.executable)
 ENV_SH = os.path.join(os.path.dirname(VENV_BIN), 'ros2-env.sh')  # written by install.sh

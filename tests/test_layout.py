@@ -12,7 +12,10 @@ import os
 import subprocess
 import sys
 
-from conftest import ROOT
+import pytest
+from support.paths import ROOT
+
+pytestmark = pytest.mark.ros
 
 PACKAGES = ('cocpg_core', 'cocpg_ros')
 ROS_MODULES = ('rclpy', 'rosbags', 'mcap', 'sensor_msgs', 'std_msgs', 'diagnostic_msgs',

@@ -14,10 +14,14 @@ from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import numpy as np
-from ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe, start_node, stop_node
+import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe
+from support.ros_helpers import start_node, stop_node
 from test_start_pose import started
+
+pytestmark = pytest.mark.ros
 
 MODULE = 'cocpg_ros.lifecycle_node'
 STOP_MARGIN_S = 1.0  # cocpg_ros/lifecycle_node.py

@@ -4,8 +4,8 @@ import os
 
 from ament_flake8.main import main_with_errors as flake8_main
 from ament_pep257.main import main as pep257_main
-from conftest import ROOT
 import pytest
+from support.paths import ROOT
 
 PATHS = [os.path.join(ROOT, p) for p in
          ('cocpg_core', 'cocpg_ros', 'tests', 'benchmarks', 'launch', 'scripts', 'setup.py')

@@ -2,8 +2,8 @@
 
 from cocpg_core.locking import locking
 from cocpg_ros import gait_io
-from conftest import ROOT
 import numpy as np
+from support.paths import ROOT
 
 BAG = f'{ROOT}/bags/gaitprint_healthy_young'
 

@@ -12,8 +12,11 @@ import os
 import subprocess
 import sys
 
-from conftest import ROOT
-from ros_helpers import node_env
+import pytest
+from support.paths import ROOT
+from support.ros_helpers import node_env
+
+pytestmark = pytest.mark.ros
 
 # The figures are taken after a warm-up of the first message's time + duration / 4 (1-3 s +
 # 2.5 s here): 10 s leaves 4-6 s of each 1 kHz stream (over 4000 messages, > 2000 asserted),

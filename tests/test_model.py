@@ -10,11 +10,11 @@ from cocpg_core.integrate import make_rk4_step, plain_rk4_step
 from cocpg_core.model import cardioid, field, joint_angles, oscillator_field, STATE_LIMIT
 from cocpg_core.params import CocpgParams, SPECS
 from cocpg_core.simulate import simulate
-from conftest import GAITPRINT_CSV
 import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 from scipy.integrate import solve_ivp
+from support.paths import GAITPRINT_CSV
 
 # Section 3.1 of the paper: the single oscillator of Figure 2.
 PAPER_SHAPE = {'a': 5.0, 'b': 200.0, 'c': -4.0}
@@ -173,6 +173,7 @@ def test_pulse_of_45_leaves_and_returns():
     assert abs(lag - 0.5) < 0.01
 
 
+@pytest.mark.slow
 def test_every_state_in_the_box_stays_finite_and_returns():
     rng = np.random.default_rng(5)
     corners = np.array(list(itertools.product((-STATE_LIMIT, STATE_LIMIT), repeat=4)))
@@ -274,6 +275,7 @@ def _extension_share(p, strides=8):
     return analysis.time_ratio(sim.t[keep], sim.angles[keep, 0]).extension
 
 
+@pytest.mark.slow
 def test_b_moves_the_time_ratio_monotonically_across_38_to_62_percent():
     # Monotonic for |b| <= 35 (30-70 %); beyond, the share saturates (docs/MODEL.md).
     bs = np.arange(-35.0, 36.0, 5.0)
@@ -295,6 +297,7 @@ SHAPE_CORNERS = [dict(zip(('a', 'b', 'c', 'gamma', 'sigma', 'k'), v)) for v in i
     *[(SPECS[n].low, SPECS[n].high) for n in ('a', 'b', 'c', 'gamma', 'sigma', 'k')])]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('corner', [SHAPE_CORNERS[i] for i in
                                     np.random.default_rng(6).choice(64, 6, replace=False)],
                          ids=lambda d: ','.join(f'{k}={v:g}' for k, v in d.items()))

@@ -7,10 +7,12 @@ from cocpg_core.reference import DEFAULT_LIMITS
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
+from support.ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
+
+pytestmark = pytest.mark.ros
 
 RATE = 1000
 NAMES = ['right_hip', 'left_hip', 'right_knee', 'left_knee']

@@ -26,6 +26,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
+pytestmark = pytest.mark.ros  # times a real-time loop in this process
+
 PERIOD_NS = 1_000_000  # the default rate_hz, 1 kHz
 
 

@@ -7,8 +7,11 @@ from cocpg_core.map_params import MapConfig
 from cocpg_core.output_map import curve
 import numpy as np
 import pytest
-from ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe, start_node, stop_node
 from sensor_msgs.msg import JointState
+from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe
+from support.ros_helpers import start_node, stop_node
+
+pytestmark = pytest.mark.ros
 
 DEFAULT = MapConfig()
 TRANSITION_S = 1.0  # transition_time of config/cocpg.yaml: the blend-in at start, every ramp

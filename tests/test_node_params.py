@@ -14,11 +14,11 @@ from cocpg_ros import node_params
 from cocpg_ros.node_params import NODE_PARAMS, PARAMS
 from cocpg_ros.params_file import (load_model_parameters, NODE_ONLY_PARAMETERS,
                                    ParamsFileError)
-from conftest import ROOT
 import pytest
 from rcl_interfaces.msg import ParameterType
 import rclpy
 from rclpy.context import Context
+from support.paths import ROOT
 import yaml
 
 NODE_ROWS = [p for p in NODE_PARAMS if p.group != 'model']

@@ -4,9 +4,12 @@ import threading
 import time
 
 import numpy as np
-from ros_helpers import CONFIG, joint_state, running_node
+import pytest
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from support.ros_helpers import CONFIG, joint_state, running_node
+
+pytestmark = pytest.mark.ros
 
 
 class SimClock:

@@ -4,11 +4,11 @@ import importlib.util
 import os
 import time
 
-from conftest import ROOT
 import pytest
-from ros_helpers import CONFIG, joint_state, running_node, start_node, stop_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from support.paths import ROOT
+from support.ros_helpers import CONFIG, joint_state, running_node, start_node, stop_node
 
 
 def _run_to_exit(*ros_args, timeout=20.0):
@@ -21,6 +21,7 @@ def _run_to_exit(*ros_args, timeout=20.0):
     return proc.returncode, proc.stderr.read()
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize('yaml_text, words', [
     ('cocpg:\n  ros__parameters:\n    omega: 9.0\n', 'omega'),
     ('cocpg:\n  ros__parameters:\n    omgea: 1.0\n', 'omgea'),
@@ -38,6 +39,7 @@ def test_bad_params_file_fails_at_start_naming_the_value(tmp_path, yaml_text, wo
     assert time.monotonic() - t0 < 15.0
 
 
+@pytest.mark.ros
 def test_params_file_with_whole_numbers_loads(tmp_path):
     path = tmp_path / 'ints.yaml'
     path.write_text('cocpg:\n  ros__parameters:\n    omega: 1\n    p1: 5\n'
@@ -47,6 +49,7 @@ def test_params_file_with_whole_numbers_loads(tmp_path):
     assert proc.returncode == 0, proc.stderr_text
 
 
+@pytest.mark.core
 @pytest.mark.parametrize('name', ['cocpg.launch.py', 'closed_loop.launch.py'])
 def test_launch_files_are_importable(name):
     launch = pytest.importorskip('launch')
@@ -58,12 +61,14 @@ def test_launch_files_are_importable(name):
     assert isinstance(mod.generate_launch_description(), launch.LaunchDescription)
 
 
+@pytest.mark.ros
 def test_shipped_params_file_loads_and_names_are_known():
     with running_node('--params-file', CONFIG) as (proc, probe):
         assert probe.get_params(probe.params(), 'omega', 'rate_hz') == [0.9, 1000]
     assert proc.returncode == 0, proc.stderr_text
 
 
+@pytest.mark.ros
 def test_forward_command_output_carries_the_positions():
     with running_node('--params-file', CONFIG, '-p', 'publish_forward_command:=true') as (
             proc, probe):

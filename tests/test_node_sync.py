@@ -8,9 +8,11 @@ from cocpg_core.sync import STATES
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+from support.ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
+
+pytestmark = pytest.mark.ros
 
 VMAX = np.array(DEFAULT_LIMITS.max_velocity)
 LOCKED, FREE = float(STATES.index('locked')), float(STATES.index('free'))

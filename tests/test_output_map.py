@@ -18,6 +18,7 @@ DEFAULT = CocpgParams()
 PHASES = np.arange(1000) / 1000
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('a, b, c, k', list(itertools.product(
     (3.0, 7.0), (-200.0, -35.0, 0.0, 35.0, 200.0), (-6.0, -2.0), (0.3, 1.5)))[::3] + [
         (5.0, 15.0, -4.0, 0.64)])

@@ -6,8 +6,8 @@ import os
 
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SPECS
 from cocpg_ros.params_file import load_model_parameters, ParamsFileError
-from conftest import ROOT
 import pytest
+from support.paths import ROOT
 import yaml
 
 

@@ -15,13 +15,15 @@ import sys
 import time
 
 from cocpg_ros import gait_io
-from conftest import ROOT
 import numpy as np
 import pytest
-from ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, Probe, start_node
-from ros_helpers import stop_node
 from sensor_msgs.msg import JointState
+from support.paths import ROOT
+from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, Probe
+from support.ros_helpers import start_node, stop_node
 from test_recorder import read_stamps
+
+pytestmark = pytest.mark.ros
 
 FLUSH_S = 0.5
 BACKLOG_S = 0.25  # what the writer thread may be behind at 2 kHz (it keeps up with 4.5 kHz)
@@ -33,7 +35,7 @@ def cocpg(*args, timeout=60):
 
 
 def start_recorder(out, *topics, flush=FLUSH_S):
-    # SIGKILLed in this file: UDP only (ros_helpers.node_env)
+    # SIGKILLed in this file: UDP only (support.ros_helpers.node_env)
     return subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cli', 'record', '-o', str(out),
                              '--flush-interval', str(flush), *topics], cwd=ROOT,
                             env=node_env(killed=True), stdout=subprocess.PIPE,

@@ -6,9 +6,12 @@ import subprocess
 import sys
 import time
 
-from conftest import ROOT
 import numpy as np
-from ros_helpers import CONFIG, node_env, start_node, stop_node
+import pytest
+from support.paths import ROOT, SUPPORT
+from support.ros_helpers import CONFIG, node_env, start_node, stop_node
+
+pytestmark = pytest.mark.ros
 
 
 def read_stamps(bag, topic):
@@ -63,7 +66,7 @@ def test_existing_output_is_refused(tmp_path):
     assert (out / 'keep.txt').read_text() == 'mine' and len(os.listdir(out)) == 1
 
 
-PUBLISHER = os.path.join(ROOT, 'tests', 'stamp_publisher.py')
+PUBLISHER = os.path.join(SUPPORT, 'stamp_publisher.py')
 TOPICS3 = ('/rec_test/a', '/rec_test/b', '/rec_test/c')
 
 

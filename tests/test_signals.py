@@ -15,11 +15,14 @@ import subprocess
 import sys
 import time
 
-from conftest import ROOT
 import numpy as np
-from ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, Probe
+import pytest
 from sensor_msgs.msg import JointState
+from support.paths import ROOT
+from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, Probe
 from test_recorder import read_stamps
+
+pytestmark = pytest.mark.ros
 
 STANDING_RAD = np.radians([0.0, 0.0, 2.0, 2.0])  # config/cocpg.yaml standing_pose
 STOP_SLACK_S = 2.9  # beyond the blend: its 0.5 s of slack and the teardown, under load (s)

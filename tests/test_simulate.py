@@ -8,9 +8,9 @@ import sys
 from cocpg_core.generator import check_state, Generator
 from cocpg_core.params import CocpgParams
 from cocpg_core.simulate import simulate
-from conftest import ROOT
 import numpy as np
 import pytest
+from support.paths import ROOT
 
 
 def reference_run(params, duration, rate_hz, initial_state=None, perturbations=()):
@@ -29,6 +29,7 @@ def reference_run(params, duration, rate_hz, initial_state=None, perturbations=(
     return states, gen.guard_events, gen.faults
 
 
+@pytest.mark.core
 @pytest.mark.parametrize('rate, state, pulses', [
     (1000.0, None, [(2.0, (45.0, 0.0, 0.0, 0.0)), (3.0005, (1.0, -2.0, 3.0, -4.0))]),
     (100.0, (100.0, -80.0, 20.0, 10.0), []),           # several sub-steps per sample
@@ -44,6 +45,7 @@ def test_simulate_steps_exactly_as_the_generator(rate, state, pulses):
         assert guards > 0
 
 
+@pytest.mark.ros
 def test_the_csv_is_what_csv_writer_wrote(tmp_path):
     out = tmp_path / 'sim.csv'
     r = subprocess.run([sys.executable, '-m', 'cocpg_ros.cli', 'simulate', '--duration', '3',

@@ -14,9 +14,13 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
-from ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe, start_node, stop_node
+import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe
+from support.ros_helpers import start_node, stop_node
+
+pytestmark = pytest.mark.ros
 
 MEASURED = ('-p', 'start_pose:=measured')
 TOLERANCE_DEG = 0.5

@@ -1,7 +1,7 @@
 """
 A fuzzing client of cocpg_node, run as a process of its own by the hardening tests.
 
-``python tests/fuzz_client.py params|services --seed S --count N --out FILE.json``
+``python tests/support/fuzz_client.py params|services --seed S --count N --out FILE.json``
 
 ``params`` sends ``N`` random parameter requests to ``/cocpg``: single and several
 parameters, plain and atomic, some in bursts without waiting; names known, read-only and

@@ -1,7 +1,7 @@
 """
 A publisher of counted JointState streams, run as a process of its own by the recorder tests.
 
-``python tests/stamp_publisher.py --topics /a /b --rate 1000 --duration 5 [--wait-subs]``
+``python tests/support/stamp_publisher.py --topics /a /b --rate 1000 --duration 5 [--wait-subs]``
 
 Sends ``--rate`` messages per second on each topic for ``--duration`` s (paced on
 ``time.monotonic``: every 1 ms what fell due), message i of each topic stamped ``i * 1 us``

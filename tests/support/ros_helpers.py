@@ -8,7 +8,6 @@ import threading
 import time
 
 from cocpg_ros.fixed_rate import MAX_CATCH_UP_S
-from conftest import ROOT
 import numpy as np
 import rclpy
 from rclpy.context import Context
@@ -17,6 +16,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from support.paths import ROOT
 
 CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
 
