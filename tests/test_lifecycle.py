@@ -10,16 +10,15 @@ is a safe stream (``assert_safe_stream``) that starts at the start pose at zero 
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+from support.replay import BesideReplay, latest_before, started
 from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe
 from support.ros_helpers import start_node, stop_node
-from test_start_pose import started
 
 pytestmark = pytest.mark.ros
 
@@ -39,13 +38,6 @@ def change(probe, transition):
 
 def state(probe):
     return probe.call(GetState, '/cocpg/get_state', GetState.Request()).current_state.id
-
-
-def cocpg_status(msg):
-    for st in msg.status:
-        if st.name.startswith('cocpg'):
-            return st.level, st.message
-    return None
 
 
 def stretch(received, t_from, t_to):
@@ -123,20 +115,16 @@ def test_it_publishes_only_while_active_and_every_transition_is_smooth():
 
 def test_measured_start_refuses_to_activate_without_a_measurement_then_starts_there():
     proc = start_node('--params-file', CONFIG, '-p', 'start_pose:=measured', module=MODULE)
-    probe = Probe('probe_lifecycle_measured')
-    daq = None
-    try:
-        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=20000)
-        meas = probe.record(JointState, '/daq/joint_states', joint_state, depth=20000)
-        diag = probe.record(DiagnosticArray, '/diagnostics', cocpg_status, depth=50)
+    with BesideReplay(proc, 'probe_lifecycle_measured') as run:
+        probe = run.probe
         assert change(probe, Transition.TRANSITION_CONFIGURE)[0]
         assert not change(probe, Transition.TRANSITION_ACTIVATE)[0]  # no measurement
         assert state(probe) == State.PRIMARY_STATE_INACTIVE
         probe.wait_for(lambda: any(m and m[0] == b'\x02' and 'no measured joint state' in m[1]
-                                   for _, m in probe.snapshot(diag)), 5.0,
+                                   for _, m in probe.snapshot(run.diag)), 5.0,
                        'the ERROR naming the missing measurement')
-        daq = start_node(module='cocpg_ros.daq_node')
-        probe.wait_for(lambda: len(probe.snapshot(meas)) > 1000, 30.0, 'the replay')
+        run.start_replay()
+        probe.wait_for(lambda: len(probe.snapshot(run.meas)) > 1000, 30.0, 'the replay')
         # The probe has the replay; the node may discover the DAQ later (DDS discovery of two
         # processes: 0.1-2.7 s here) and refuses until it has a measurement: ask again, as
         # an operator would.
@@ -150,30 +138,24 @@ def test_measured_start_refuses_to_activate_without_a_measurement_then_starts_th
         time.sleep(2.0)
         assert change(probe, Transition.TRANSITION_DEACTIVATE)[0]
         time.sleep(0.5)
-        received = probe.snapshot(ref)
-        measured = probe.snapshot(meas)
-    finally:
-        probe.close()
-        if daq is not None:
-            stop_node(daq)
-        _, err = stop_node(proc)
+    received, measured, err = run.received, run.measured, run.err
     assert proc.returncode == 0 and 'Traceback' not in err, err
     assert 'activate refused: start_pose measured: no measured joint state' in err, err
     assert received and received[0][0] >= t_on
     figures = assert_safe_stream(received, max_gap_s=2.0)
     print(figures)
     stamp, _, pos, vel = received[0][1]
-    ns = np.array([m[0] for _, m in measured], dtype=np.int64)
-    i = int(np.searchsorted(ns, stamp, side='right')) - 1
-    diff = np.degrees(np.abs(pos - measured[i][1][2])).max()
+    latest, age = latest_before(measured, stamp)
+    diff = np.degrees(np.abs(pos - latest[2])).max()
     # The measurement the node says it took (its log) is one the probe received too.
     first_ns, used_ns, logged = started(err)
     assert abs(first_ns - stamp) < 2000
+    ns = np.array([m[0] for _, m in measured], dtype=np.int64)
     j = int(np.argmin(np.abs(ns - used_ns)))
     assert abs(ns[j] - used_ns) < 2000
     used_diff = np.degrees(np.abs(pos - measured[j][1][2])).max()
     print(f'first sample {np.degrees(pos).round(3)} deg; latest measured before it '
-          f'{np.degrees(measured[i][1][2]).round(3)} deg, {(stamp - ns[i]) * 1e-6:.2f} ms '
+          f'{np.degrees(latest[2]).round(3)} deg, {age * 1e3:.2f} ms '
           f'before: {diff:.3f} deg apart; the node took the one {(stamp - used_ns) * 1e-6:.2f} '
           f'ms before ({used_diff:.4f} deg apart)')
     assert used_diff < 1e-3 and np.abs(np.degrees(pos) - logged).max() < 1e-3

@@ -8,17 +8,13 @@ the replay, its first sample is within 0.5 deg of the latest measured sample bef
 """
 
 import math
-import re
-import signal
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
-from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, Probe
-from support.ros_helpers import start_node, stop_node
+from support.replay import BesideReplay, latest_before, START_LINE, started
+from support.ros_helpers import assert_safe_stream, CONFIG, start_node
 
 pytestmark = pytest.mark.ros
 
@@ -26,39 +22,11 @@ MEASURED = ('-p', 'start_pose:=measured')
 TOLERANCE_DEG = 0.5
 
 
-def cocpg_status(msg):
-    for st in msg.status:
-        if st.name.startswith('cocpg'):
-            return st.level, st.message
-    return None
-
-
 def runs(received):
     """Split a recorded stream into runs where the stamps jump by more than 0.2 s."""
     ns = np.array([m[0] for _, m in received], dtype=np.int64)
     cuts = np.flatnonzero(np.diff(ns) > 200_000_000) + 1
     return [received[a:b] for a, b in zip(np.r_[0, cuts], np.r_[cuts, len(received)])]
-
-
-def latest_before(measured, stamp_ns):
-    """Return the latest measured sample stamped at or before ``stamp_ns``, and its age (s)."""
-    ns = np.array([m[0] for _, m in measured], dtype=np.int64)
-    i = int(np.searchsorted(ns, stamp_ns, side='right')) - 1
-    assert i >= 0, 'no measurement before the first sample'
-    return measured[i][1], (stamp_ns - ns[i]) * 1e-9
-
-
-START_LINE = re.compile(r'publishing from the measured pose \(([^)]*) deg; measurement stamped '
-                        r'([0-9.]+) s, ([0-9.-]+) ms before the first sample, stamped '
-                        r'([0-9.]+) s\)')
-
-
-def started(err):
-    """Return (first sample stamp ns, measurement stamp ns, pose deg) from a node's log."""
-    m = START_LINE.search(err)
-    assert m, f'no start line in the log: {err}'
-    pose = [float(x.split()[-1]) for x in m.group(1).split(', ')]
-    return round(float(m.group(4)) * 1e9), round(float(m.group(2)) * 1e9), np.array(pose)
 
 
 def run_of(received, first_ns):
@@ -115,14 +83,10 @@ RESTARTS = 4  # at most; stops at the first restart whose first sample the probe
 
 
 def test_measured_start_waits_for_a_measurement_then_starts_there_and_survives_a_restart():
-    gen = start_node('--params-file', CONFIG, *MEASURED, killed=True)
-    probe = Probe('probe_start_pose')
-    daq = None
     logs = []
-    try:
-        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=20000)
-        meas = probe.record(JointState, '/daq/joint_states', joint_state, depth=20000)
-        diag = probe.record(DiagnosticArray, '/diagnostics', cocpg_status, depth=50)
+    with BesideReplay(start_node('--params-file', CONFIG, *MEASURED, killed=True),
+                      'probe_start_pose') as run:
+        probe, ref, diag, gen = run.probe, run.ref, run.diag, run.node
         # No measurement: nothing published, ERROR on /diagnostics, commands refused.
         probe.wait_for(lambda: any(m and m[0] == b'\x02' for _, m in probe.snapshot(diag)),
                        30.0, 'the ERROR diagnostics of the waiting node')
@@ -136,7 +100,7 @@ def test_measured_start_waits_for_a_measurement_then_starts_there_and_survives_a
         for r in refusals:
             assert not r.success and 'publishes nothing' in r.message, r.message
         # The replay starts: the generator starts at the measured pose.
-        daq = start_node(module='cocpg_ros.daq_node')
+        run.start_replay()
         probe.wait_for(lambda: len(probe.snapshot(ref)) > 2500, 40.0, 'the first run')
         for i in range(RESTARTS):
             gen.kill()  # SIGKILL beside the running replay: no goodbye
@@ -144,7 +108,7 @@ def test_measured_start_waits_for_a_measurement_then_starts_there_and_survives_a
             logs.append(_peek_log.lines.pop(gen.pid, '') + gen.stderr.read())
             time.sleep(0.5)
             n_before = len(probe.snapshot(ref))
-            gen = start_node('--params-file', CONFIG, *MEASURED, killed=True)
+            gen = run.node = start_node('--params-file', CONFIG, *MEASURED, killed=True)
             probe.wait_for(lambda: len(probe.snapshot(ref)) > n_before + 2500, 40.0,
                            f'restart {i + 1}')
             first_ns = started(_peek_log(gen))[0]
@@ -152,13 +116,7 @@ def test_measured_start_waits_for_a_measurement_then_starts_there_and_survives_a
             if got and min(m[0] for _, m in got) <= first_ns + 2000:
                 break  # the probe received this restart's first sample
         time.sleep(0.5)
-        received = probe.snapshot(ref)
-        measured = probe.snapshot(meas)
-    finally:
-        probe.close()
-        if daq is not None:
-            stop_node(daq)
-        out, err = stop_node(gen)
+    received, measured, err = run.received, run.measured, run.err
     logs.append(_peek_log.lines.pop(gen.pid, '') + err)
     assert gen.returncode == 0 and 'Traceback' not in err, err
     assert logs[0].count('no measured joint state') == 1, logs[0]  # said once
@@ -196,23 +154,14 @@ def test_a_measured_pose_outside_the_position_limits_publishes_nothing_and_says_
     # tested here.
     gen = start_node('--params-file', CONFIG, *MEASURED, '-p', limits,
                      '-p', 'standing_pose:=[55.0, 0.0, 2.0, 2.0]', '-p', 'output_map:=paper')
-    probe = Probe('probe_outside')
-    try:
-        ref = probe.record(JointState, '/cocpg/reference', joint_state, depth=20000)
-        meas = probe.record(JointState, '/daq/joint_states', joint_state, depth=20000)
-        diag = probe.record(DiagnosticArray, '/diagnostics', cocpg_status, depth=50)
-        probe.wait_for(lambda: any(m and 'outside its position_limits' in m[1]
-                                   for _, m in probe.snapshot(diag)), 30.0,
-                       'the ERROR naming the position limits')
-        probe.wait_for(lambda: len(probe.snapshot(meas)) > 1000, 20.0, 'the measurements')
+    with BesideReplay(gen, 'probe_outside', daq) as run:
+        run.probe.wait_for(lambda: any(m and 'outside its position_limits' in m[1]
+                                       for _, m in run.probe.snapshot(run.diag)), 30.0,
+                           'the ERROR naming the position limits')
+        run.probe.wait_for(lambda: len(run.probe.snapshot(run.meas)) > 1000, 20.0,
+                           'the measurements')
         time.sleep(0.5)
-        received = probe.snapshot(ref)
-        measured = probe.snapshot(meas)
-    finally:
-        probe.close()
-        stop_node(daq)
-        gen.send_signal(signal.SIGINT)
-        _, err = stop_node(gen)
+    received, measured, err = run.received, run.measured, run.err
     hip = np.array([m[2][0] for _, m in measured])
     assert len(hip) > 500 and hip.max() < lo  # measured all along, never inside the limits
     assert not received, f'{len(received)} samples published from outside the limits'
