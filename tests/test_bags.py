@@ -1,12 +1,11 @@
 """Recordings to rosbag2 MCAP bags and back: samples, names, units, signs, and bad input."""
 
 import os
-import subprocess
-import sys
 
 from cocpg_ros import gait_io
 import numpy as np
 import pytest
+from support.cli import cocpg
 from support.paths import GAITPRINT_CSV, ROOT, SHARED
 import yaml
 
@@ -16,12 +15,6 @@ OPENSIM_GRF = os.path.join(OPENSIM, 'subject01_walk_grf.mot')
 HAVE_SHARED = os.path.exists(GAITPRINT_CSV) and os.path.exists(OPENSIM_IK)
 GP_HEADER = ('time,thigh_pitch_lt_deg,contact_lt,contact_rt,hip_flexion_lt_deg,'
              'knee_flexion_lt_deg,hip_flexion_rt_deg,knee_flexion_rt_deg')
-
-
-def cocpg(*args):
-    env = dict(os.environ, PYTHONPATH=ROOT)
-    return subprocess.run([sys.executable, '-m', 'cocpg_ros.cli', *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=120)
 
 
 def small_gaitprint(path, n=400, rate=200.0, bad_time=False):

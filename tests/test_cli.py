@@ -1,31 +1,14 @@
 """``cocpg simulate``: the CSV it writes, its argument forms, and its one-line errors."""
 
-import csv
-import os
-import subprocess
-import sys
-
 from cocpg_core import analysis
 import numpy as np
 import pytest
-from support.paths import ROOT
+from support.cli import cocpg, read_csv
 import yaml
 
 pytestmark = pytest.mark.ros
 
 HEADER = ['time', 'right_hip', 'left_hip', 'right_knee', 'left_knee', 'x1', 'x2', 'x3', 'x4']
-
-
-def cocpg(*args, cwd=None):
-    env = dict(os.environ, PYTHONPATH=ROOT, MPLBACKEND='Agg')
-    return subprocess.run([sys.executable, '-m', 'cocpg_ros.cli', *args], cwd=cwd or ROOT,
-                          env=env, capture_output=True, text=True, timeout=120)
-
-
-def read_csv(path):
-    with open(path, newline='') as f:
-        rows = list(csv.reader(f))
-    return rows[0], np.array(rows[1:], dtype=float)
 
 
 def test_simulate_writes_the_documented_csv_and_a_plot(tmp_path):

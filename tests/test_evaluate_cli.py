@@ -9,10 +9,10 @@ from cocpg_ros.params_file import load_model_parameters
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
+from support.cli import cocpg, read_csv
+from support.gaits import synthetic_gait
 from support.paths import ROOT
 from support.ros_helpers import joint_state, running_node
-from test_cli import cocpg, read_csv
-from test_fit import synthetic_gait
 
 GAITPRINT_BAG = os.path.join(ROOT, 'bags', 'gaitprint_healthy_young')
 RESULTS_DIR = os.path.join(ROOT, 'docs', 'results')

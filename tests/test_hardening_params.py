@@ -7,10 +7,6 @@ meanwhile must be safe (:func:`support.ros_helpers.assert_safe_stream`) and ever
 carry a reason.  Plus the malformed requests that used to end the node.
 """
 
-import json
-import os
-import subprocess
-import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -18,41 +14,13 @@ import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterValue
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from sensor_msgs.msg import JointState
-from support.paths import SUPPORT
-from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, running_node
+from support.fuzz import diag_levels, run_clients
+from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, running_node
 
 pytestmark = pytest.mark.ros
 
-FUZZ = os.path.join(SUPPORT, 'fuzz_client.py')
 SEED = 20260707
 COUNT = 300
-
-
-def run_clients(mode, tmp_path, count, seed=SEED):
-    """Run two fuzzing clients at once; return their logs (lists of entries)."""
-    procs = []
-    for i in range(2):
-        out = tmp_path / f'{mode}_{i}.json'
-        cmd = [sys.executable, FUZZ, mode, '--seed', str(seed + i), '--count', str(count),
-               '--out', str(out)]
-        procs.append((subprocess.Popen(cmd, env=node_env(), stdout=subprocess.PIPE,
-                                       stderr=subprocess.PIPE, text=True), out))
-    logs = []
-    for proc, out in procs:
-        try:
-            stdout, stderr = proc.communicate(timeout=150)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            stdout, stderr = proc.communicate()
-        assert proc.returncode == 0, f'seed {seed}: {stdout}\n{stderr}'
-        print(stdout.strip())
-        logs.append(json.loads(out.read_text())['log'])
-    return logs
-
-
-def diag_levels(diag):
-    return [(m.status[0].level, m.status[0].message) for _, m in diag if m.status and
-            m.status[0].name.startswith('cocpg')]
 
 
 @pytest.fixture(scope='module')
@@ -111,7 +79,7 @@ def test_two_fuzzing_clients_get_reasons_and_the_stream_stays_safe(node, tmp_pat
     print(f'fuzz seeds {SEED} and {SEED + 1}, {COUNT} requests each')
     probe = node['probe']
     t0 = time.monotonic()
-    logs = run_clients('params', tmp_path, COUNT)
+    logs = run_clients('params', tmp_path, COUNT, SEED)
     seconds = time.monotonic() - t0
     time.sleep(0.5)
     proc = node['proc']

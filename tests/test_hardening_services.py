@@ -14,8 +14,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
+from support.fuzz import diag_levels, run_clients
 from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, running_node
-from test_hardening_params import diag_levels, run_clients
 
 pytestmark = pytest.mark.ros
 

@@ -3,8 +3,8 @@
 import os
 import re
 
-from conftest import SLOW_IN_TEST_SYNC
 import pytest
+from support.markers import SLOW_IN_TEST_SYNC
 from support.paths import ROOT
 
 pytest_plugins = ['pytester']

@@ -18,10 +18,10 @@ from cocpg_ros import gait_io
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
+from support.bags import read_stamps
 from support.paths import ROOT
 from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, Probe
 from support.ros_helpers import start_node, stop_node
-from test_recorder import read_stamps
 
 pytestmark = pytest.mark.ros
 

@@ -1,5 +1,6 @@
 """cocpg record: SIGTERM mid-run leaves a readable bag with what was sent; OUT is not reused."""
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -8,24 +9,11 @@ import time
 
 import numpy as np
 import pytest
+from support.bags import read_stamps
 from support.paths import ROOT, SUPPORT
 from support.ros_helpers import CONFIG, node_env, start_node, stop_node
 
 pytestmark = pytest.mark.ros
-
-
-def read_stamps(bag, topic):
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import get_typestore, Stores
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    stamps, log_times = [], []
-    with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        for conn, log_time, raw in reader.messages(connections=conns):
-            msg = ts.deserialize_cdr(raw, conn.msgtype)
-            stamps.append(msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec)
-            log_times.append(log_time)
-    return np.array(stamps, dtype=np.int64), np.array(log_times, dtype=np.int64)
 
 
 def test_sigterm_leaves_a_readable_bag_with_what_was_sent(tmp_path):
@@ -109,25 +97,37 @@ def stop_all(*procs):
             p.wait()
 
 
+@contextlib.contextmanager
+def three_streams_recorded(out, duration):
+    """
+    Record ``TOPICS3`` into ``out`` while the publisher sends them at 1 kHz for ``duration`` s.
+
+    Yields ``(recorder, publisher, topics the recorder announced)`` once the publisher has
+    started; on exit both are killed if still running.
+    """
+    rec = start_recorder(out, *TOPICS3)
+    pub = start_publisher('--topics', *TOPICS3, '--rate', '1000', '--duration', str(duration),
+                          '--wait-subs')
+    try:
+        announced = {read_line(rec, 'recording', 30.0)[1].split()[1] for _ in TOPICS3}
+        read_line(pub, 'start', 60.0)
+        yield rec, pub, announced
+    finally:
+        stop_all(rec, pub)
+
+
 def backlog_of(wrote_line):
     return float(wrote_line.split('writer backlog max')[1].split()[0])
 
 
 def test_three_1khz_streams_are_recorded_whole_and_the_writer_keeps_up(tmp_path):
     out = tmp_path / 'rec'
-    rec = start_recorder(out, *TOPICS3)
-    pub = start_publisher('--topics', *TOPICS3, '--rate', '1000', '--duration', '6',
-                          '--wait-subs')
-    try:
-        announced = {read_line(rec, 'recording', 30.0)[1].split()[1] for _ in TOPICS3}
+    with three_streams_recorded(out, 6) as (rec, pub, announced):
         assert announced == set(TOPICS3)
-        read_line(pub, 'start', 60.0)
         _, end = read_line(pub, 'end', 60.0)
         _, acked = read_line(pub, 'acked', 30.0)
         assert acked == 'acked True'
         stop_s, rest, err = sigint_and_time(rec)
-    finally:
-        stop_all(rec, pub)
     assert rec.returncode == 0, err
     sent = int(end.split()[2])
     assert sent == 6000
@@ -144,17 +144,9 @@ def test_three_1khz_streams_are_recorded_whole_and_the_writer_keeps_up(tmp_path)
 
 def test_sigint_mid_stream_writes_all_it_received_within_2_s(tmp_path):
     out = tmp_path / 'rec'
-    rec = start_recorder(out, *TOPICS3)
-    pub = start_publisher('--topics', *TOPICS3, '--rate', '1000', '--duration', '30',
-                          '--wait-subs')
-    try:
-        for _ in TOPICS3:
-            read_line(rec, 'recording', 30.0)
-        read_line(pub, 'start', 60.0)
+    with three_streams_recorded(out, 30) as (rec, _, _):
         time.sleep(6.0)
         stop_s, rest, err = sigint_and_time(rec)
-    finally:
-        stop_all(rec, pub)
     assert rec.returncode == 0, err
     assert stop_s < 2.0, f'stopped {stop_s:.2f} s after SIGINT'
     wrote = [line for line in rest.splitlines() if line.startswith('wrote')][0]

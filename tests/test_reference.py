@@ -7,24 +7,10 @@ from cocpg_core.params import CocpgParams
 from cocpg_core.reference import DEFAULT_LIMITS, Limits, Reference, smootherstep
 import numpy as np
 import pytest
+from support.reference import assert_within_limits, DT, RATE, run
 
-RATE = 1000.0
-DT = 1.0 / RATE
 VMAX = np.array(DEFAULT_LIMITS.max_velocity)
 AMAX = np.array(DEFAULT_LIMITS.max_acceleration)
-
-
-def run(ref, seconds):
-    out = [ref.tick() for _ in range(int(round(seconds * RATE)))]
-    return np.array([p for p, _ in out]), np.array([v for _, v in out])
-
-
-def assert_within_limits(pos, vel, lim=DEFAULT_LIMITS):
-    assert np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))
-    assert np.all(np.abs(np.diff(pos, axis=0)) <= np.array(lim.max_velocity) * DT + 1e-12)
-    assert np.all(np.abs(np.diff(vel, axis=0)) <= np.array(lim.max_acceleration) * DT + 1e-9)
-    assert np.all(pos >= np.array(lim.lower) - 1e-12)
-    assert np.all(pos <= np.array(lim.upper) + 1e-12)
 
 
 def test_smootherstep_is_a_c2_ramp():

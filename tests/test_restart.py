@@ -4,7 +4,7 @@ from cocpg_core.params import CocpgParams
 from cocpg_core.reference import Reference
 import numpy as np
 import pytest
-from test_reference import assert_within_limits, RATE, run
+from support.reference import assert_within_limits, RATE, run
 
 POSE = np.radians([25.0, -10.0, 55.0, 5.0])  # mid-stride, far from standing and the gait
 

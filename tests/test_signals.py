@@ -9,6 +9,7 @@ with ``--linger`` records on until the generator is gone.  Every process exits w
 and without a traceback.  The ros2 launch / ros2 run variants are in tests/test_launch.py.
 """
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -18,9 +19,9 @@ import time
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
+from support.bags import read_stamps
 from support.paths import ROOT
 from support.ros_helpers import assert_safe_stream, CONFIG, joint_state, node_env, Probe
-from test_recorder import read_stamps
 
 pytestmark = pytest.mark.ros
 
@@ -58,23 +59,35 @@ def walking(probe, ref, timeout=30.0):
     time.sleep(0.5)
 
 
-def test_cocpg_node_blends_to_standing_on_sigterm_within_2_s_then_exits_cleanly():
-    # transition_time 5 s: the blend is capped at 2 s.  (SIGINT, from a terminal and from
-    # launch at once: the recorder test below; ros2 launch: tests/test_launch.py.)
+@contextlib.contextmanager
+def walking_node(probe_name):
+    """
+    Start cocpg_node (transition_time 5 s) and a probe recording its reference.
+
+    Yields ``(node, probe, ref)`` once it walks; on exit the probe closes and a node still
+    running is killed.
+    """
     node = start('--ros-args', '--params-file', CONFIG, '-p', 'transition_time:=5.0')
-    probe = Probe('probe_signals')
+    probe = Probe(probe_name)
     try:
         ref = probe.record(JointState, '/cocpg/reference', joint_state)
         walking(probe, ref)
+        yield node, probe, ref
+    finally:
+        probe.close()
+        if node.poll() is None:
+            node.kill()
+
+
+def test_cocpg_node_blends_to_standing_on_sigterm_within_2_s_then_exits_cleanly():
+    # transition_time 5 s: the blend is capped at 2 s.  (SIGINT, from a terminal and from
+    # launch at once: the recorder test below; ros2 launch: tests/test_launch.py.)
+    with walking_node('probe_signals') as (node, probe, ref):
         t_sig = time.monotonic()
         node.send_signal(signal.SIGTERM)
         waited, _, err = finish(node)
         time.sleep(0.2)  # the last samples in flight
         got = probe.snapshot(ref)
-    finally:
-        probe.close()
-        if node.poll() is None:
-            node.kill()
     assert_clean(node, err, 'cocpg_node')
     assert 'blending to standing over 2 s' in err
     # Bounded: the blend, then the teardown (seconds on a loaded 2-core machine); inside the
@@ -100,11 +113,7 @@ def assert_blend_to_standing(got, t_sig, blend):
 
 
 def test_a_second_signal_after_a_second_stops_the_blend_at_once():
-    node = start('--ros-args', '--params-file', CONFIG, '-p', 'transition_time:=5.0')
-    probe = Probe('probe_signals2')
-    try:
-        ref = probe.record(JointState, '/cocpg/reference', joint_state)
-        walking(probe, ref)
+    with walking_node('probe_signals2') as (node, probe, ref):
         node.send_signal(signal.SIGINT)
         time.sleep(1.3)  # the blend (capped at 2 s) is under way
         t_second = time.monotonic()
@@ -112,10 +121,6 @@ def test_a_second_signal_after_a_second_stops_the_blend_at_once():
         waited, _, err = finish(node)
         time.sleep(0.2)
         got = probe.snapshot(ref)
-    finally:
-        probe.close()
-        if node.poll() is None:
-            node.kill()
     assert_clean(node, err, 'cocpg_node')
     assert 'SIGINT during the orderly stop: stopping now' in err
     # The blend is cut where it was: publishing ends at once, short of the standing pose.
