@@ -5,7 +5,10 @@ import subprocess
 import sys
 
 from cocpg_ros import dds_profile
-from conftest import ROOT
+import pytest
+from support.paths import ROOT
+
+pytestmark = pytest.mark.ros  # starts Python processes
 
 VARS = dds_profile.PROFILE_VARIABLES
 

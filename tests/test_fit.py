@@ -18,28 +18,7 @@ from cocpg_core.rayleigh import PAPER, rayleigh_cycles
 from cocpg_core.simulate import simulate
 import numpy as np
 import pytest
-
-F = 0.9  # Hz, stride frequency of the synthetic gaits
-
-
-def synthetic_gait(t, rise=0.35, lag=0.5, amp=(25.0, 25.0, 30.0, 30.0)):
-    """
-    Hips rising for ``rise`` of each stride and falling for the rest, knees smooth.
-
-    The right hip is at its maximum at phase 0; the left hip follows by ``lag`` of a stride.
-    """
-    def hip(phase):
-        u = phase % 1.0
-        # falling (cosine half-wave) for 1 - rise, then rising for rise
-        fall = np.cos(np.pi * u / (1.0 - rise))
-        up = -np.cos(np.pi * (u - (1.0 - rise)) / rise)
-        return np.where(u < 1.0 - rise, fall, up)
-
-    ph = F * np.asarray(t)
-    return np.column_stack([amp[0] * hip(ph) + 10.0, amp[1] * hip(ph - lag) + 10.0,
-                            amp[2] * (1.0 + np.cos(2 * np.pi * (ph - 0.15))),
-                            amp[3] * (1.0 + np.cos(2 * np.pi * (ph - lag - 0.15)))])
-
+from support.gaits import F, synthetic_gait
 
 T = np.arange(0.0, 30.0, 0.005)
 
@@ -167,6 +146,7 @@ def fitted():
     return sim, fit_cocpg(sim.t, sim.angles)
 
 
+@pytest.mark.slow
 def test_fit_recovers_the_gait_of_known_parameters(fitted):
     sim, res = fitted
     p = res.params
@@ -185,6 +165,7 @@ def test_fit_recovers_the_gait_of_known_parameters(fitted):
     assert max(ev['per_stride']['rms'].values()) < 0.2
 
 
+@pytest.mark.slow
 def test_fit_finds_per_leg_differences_where_the_data_has_them():
     true = CocpgParams(omega=0.8, a=5.2, b=18.0, c=-4.2, d11=0.07, d22=0.017, p1=5.0,
                        right_hip_gain=1.2, left_hip_gain=1 / 1.2, right_hip_offset=4.0,
@@ -199,6 +180,7 @@ def test_fit_finds_per_leg_differences_where_the_data_has_them():
     assert max(res.map.rms) < 0.2
 
 
+@pytest.mark.slow
 def test_the_fit_never_leaves_the_parameter_ranges_and_refuses_a_non_walking_rate():
     t = np.arange(0.0, 200.0, 0.01)
     slow = synthetic_gait(t * 0.05 / F)  # 0.05 strides/s: below omega's range
@@ -232,6 +214,7 @@ def test_out_of_range_offsets_move_to_the_legs_and_clipping_is_reported():
     CocpgParams(**out)
 
 
+@pytest.mark.slow
 def test_rayleigh_baseline_is_fitted_by_the_same_procedure(fitted):
     sim, cocpg = fitted
     ray = fit_rayleigh(sim.t, sim.angles)

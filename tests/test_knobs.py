@@ -82,6 +82,7 @@ def test_a_knob_moved_away_and_back_gives_the_departure_curves_again():
 
 # -- each knob on both maps: the knobs' table (docs/MODEL.md) ------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize('omega', [1.0, 0.7, 1.4])
 def test_each_knob_acts_on_the_default_map_as_on_the_paper_map(omega):
     base = CocpgParams(omega=omega)
@@ -317,6 +318,7 @@ def test_a_wearers_file_and_a_later_tweak_compose(tmp_path):
     assert effect(a, b, 'left_knee', 'mean') == pytest.approx(3.0, abs=1e-6)  # -2 -> +1
 
 
+@pytest.mark.slow
 def test_cocpg_simulate_set_acts_on_both_maps_as_the_table_says(tmp_path):
     # The command line as a user runs it: cocpg simulate --set NAME=VALUE [--output-map paper].
     from cocpg_ros.cli import main

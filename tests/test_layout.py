@@ -12,7 +12,8 @@ import os
 import subprocess
 import sys
 
-from conftest import ROOT
+import pytest
+from support.paths import ROOT
 
 PACKAGES = ('cocpg_core', 'cocpg_ros')
 ROS_MODULES = ('rclpy', 'rosbags', 'mcap', 'sensor_msgs', 'std_msgs', 'diagnostic_msgs',
@@ -62,6 +63,7 @@ def _imports(module, path, known):
     return got
 
 
+@pytest.mark.core
 def test_no_module_imports_itself_back():
     known = {}
     for p in PACKAGES:
@@ -91,6 +93,7 @@ def test_no_module_imports_itself_back():
     assert not loops, 'import loops: ' + '; '.join(' -> '.join(lp) for lp in loops)
 
 
+@pytest.mark.ros  # a fresh interpreter: a process
 def test_the_core_imports_without_ros():
     # Every module of cocpg_core, in a fresh interpreter where the ROS modules cannot be
     # imported: an import of one of them anywhere at module level fails the test.
@@ -112,6 +115,7 @@ def test_the_core_imports_without_ros():
     assert len(mods) > 20  # the walk found the package
 
 
+@pytest.mark.core
 def test_every_exception_of_the_package_derives_from_its_one_base():
     # Control flow (a BaseException such as the signal handlers' StopRequested) aside.
     import importlib

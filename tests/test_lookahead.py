@@ -38,6 +38,7 @@ COMMANDS = {
 }
 
 
+@pytest.mark.slow
 def test_a_fork_ticks_exactly_as_the_reference_through_every_kind_of_change():
     ref = make()
     for k in range(2600):
@@ -50,6 +51,7 @@ def test_a_fork_ticks_exactly_as_the_reference_through_every_kind_of_change():
         ref.tick()
 
 
+@pytest.mark.slow
 def test_lean_batches_give_the_samples_of_ticking_and_follow_each_command():
     plain, lean = make(), make()
     look = LookAhead(lean, snapshot_every=10)

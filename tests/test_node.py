@@ -11,10 +11,12 @@ from cocpg_ros.params_file import load_model_parameters
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
+from support.ros_helpers import CONFIG, joint_state, Probe, start_node, stop_node
+
+pytestmark = pytest.mark.ros
 
 RATE = 1000
 NAMES = ['right_hip', 'left_hip', 'right_knee', 'left_knee']

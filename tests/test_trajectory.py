@@ -13,13 +13,15 @@ import time
 from cocpg_ros.node_params import PARAMS
 import numpy as np
 import pytest
-from ros_helpers import config_limits, joint_state, node_env, Probe, start_node, stop_node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
+from support.ros_helpers import config_limits, joint_state, node_env, Probe, start_node, stop_node
 from trajectory_msgs.msg import JointTrajectory
 
-POS_TOL = np.radians(0.2)  # rad: the preview against the later reference (issue's figure)
+pytestmark = pytest.mark.ros
+
+POS_TOL = np.radians(0.2)  # rad: the preview against the later reference
 VEL_TOL = 0.02  # rad/s
 STEP_NS = 10_000_000
 STANDING = np.radians([0.0, 0.0, 2.0, 2.0])

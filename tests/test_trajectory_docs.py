@@ -4,7 +4,7 @@ import os
 import re
 
 from cocpg_ros.node_params import PARAMS
-from conftest import ROOT
+from support.paths import ROOT
 import yaml
 
 
