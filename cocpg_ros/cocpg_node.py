@@ -36,11 +36,12 @@ from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapCon
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
                                   Limits, Reference)
-from cocpg_ros import packed
+from cocpg_ros import packed, params_file
 from cocpg_ros.fixed_rate import FixedRateLoop, GIL_SWITCH_INTERVAL_S, run_node
 from cocpg_ros.handoff import Handoff, HandoffTimeout
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
                                    NODE_PARAMS, ordered, PARAMS)
+from cocpg_ros.params_file import ParamsFileError
 from cocpg_ros.ros_params import declare_table, guard_parameter_services
 from cocpg_ros.start_pose import START_POSES, StartPose
 from cocpg_ros.sync_wiring import SyncWiring
@@ -733,7 +734,8 @@ class CocpgNode(Node):
 
 def main(args=None):
     """Run the node until Ctrl-C or shutdown; exit 1 with a clear message on bad config."""
-    return run_node(CocpgNode, 'cocpg_node', (ConfigError,), args)
+    return run_node(CocpgNode, 'cocpg_node', (ConfigError, ParamsFileError), args,
+                    preflight=params_file.preflight)
 
 
 if __name__ == '__main__':

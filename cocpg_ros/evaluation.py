@@ -9,12 +9,11 @@ with the metrics of :mod:`cocpg_core.evaluate`.  fit: :func:`cocpg_core.fit.fit_
 ROS params file.
 """
 
-import datetime
 import json
 import math
 import os
 import sys
-from typing import Dict, Optional, Tuple
+from typing import Dict, Optional
 
 from cocpg_core import evaluate as ev
 from cocpg_core.compare import JOINTS, stride_starts
@@ -22,8 +21,11 @@ from cocpg_core.cycle import locked_cycle
 from cocpg_core.fit import (fit_cocpg, fit_harmonic, fit_rayleigh, FitResult, from_params,
                             harmonic_model)
 from cocpg_core.locking import locking
-from cocpg_core.params import CocpgParams, PARAM_SPECS
-from cocpg_ros import gait_io, node_params
+from cocpg_core.params import CocpgParams
+from cocpg_ros import gait_io
+# Params files are written where they are read (cocpg_ros/params_file.py); kept here for
+# code that imports them from this module.
+from cocpg_ros.params_file import write_params_file, yaml_float, yaml_value  # noqa: F401
 import numpy as np
 
 REFERENCE_TOPIC = '/cocpg/reference'
@@ -343,54 +345,6 @@ def write_json(result, path: str) -> None:
     with open(path, 'w', encoding='utf-8') as f:
         json.dump(clean, f, indent=2, sort_keys=True)
         f.write('\n')
-
-
-def yaml_float(value: float) -> str:
-    """
-    Return ``value`` as a YAML float that YAML 1.1 readers (PyYAML, ROS) read back exactly.
-
-    ``repr`` writes ``3e-05``, which YAML 1.1 reads as a string: the mantissa needs a point.
-    """
-    text = repr(float(value))
-    if 'e' in text and '.' not in text.split('e')[0]:
-        mantissa, exponent = text.split('e')
-        text = f'{mantissa}.0e{exponent}'
-    return text
-
-
-def yaml_value(value) -> str:
-    """Return a float, a list of floats or a plain word as YAML (floats: :func:`yaml_float`)."""
-    if isinstance(value, str):
-        return value
-    if isinstance(value, (list, tuple)):
-        return '[' + ', '.join(yaml_float(v) for v in value) + ']'
-    return yaml_float(value)
-
-
-def write_params_file(params: CocpgParams, path: str, comment: str = '',
-                      extra: Optional[Dict[str, Tuple[float, str]]] = None) -> None:
-    """
-    Write ``params`` as a ROS params file for node ``cocpg`` (every model parameter).
-
-    ``extra``: node parameters to add, ``{name: (value, comment)}``; each is checked against
-    the node's parameter table (cocpg_ros/node_params.py), so a file this writes always
-    loads (ValueError names a bad one).
-    """
-    for name, (value, _) in (extra or {}).items():
-        if name not in node_params.PARAMS or node_params.PARAMS[name].group == 'model':
-            raise ValueError(f'write_params_file: {name!r} is not a node parameter')
-        node_params.check_value(name, value)
-    lines = ['# COCPG parameters written by cocpg fit ' +
-             datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')]
-    lines += [f'# {c}' for c in comment.splitlines()]
-    lines += ['cocpg:', '  ros__parameters:']
-    values = params.as_dict()
-    for spec in PARAM_SPECS:
-        lines.append(f'    {spec.name}: {yaml_float(values[spec.name])}    # {spec.unit}')
-    for name, (value, note) in (extra or {}).items():
-        lines.append(f'    {name}: {yaml_value(value)}    # {note}')
-    with open(path, 'w', encoding='utf-8') as f:
-        f.write('\n'.join(lines) + '\n')
 
 
 def fit_quality(model: FitResult, t, meas) -> Dict[str, object]:

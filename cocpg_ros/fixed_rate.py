@@ -29,6 +29,7 @@ from cocpg_ros.stop_signals import StopRequested, StopSignals
 from diagnostic_msgs.msg import DiagnosticStatus
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 
 # A wake-up this late is fine without a spin; the spin makes up only what the measured
@@ -358,12 +359,21 @@ def notice_clock_wait(node) -> None:
         clock_type=ClockType.STEADY_TIME))
 
 
-def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None) -> int:
+def one_line(error: BaseException) -> str:
+    """Return an error's message on one line (rcl's span several, with a traceback)."""
+    lines = [ln.strip() for ln in str(error).splitlines() if ln.strip()]
+    return ' '.join(lines) if len(lines) <= 3 else ' / '.join(lines[:2] + lines[-1:])
+
+
+def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None,
+             preflight: Optional[Callable] = None) -> int:
     """
     Run a node with a sample loop (``start``/``stop``) until SIGINT, SIGTERM or shutdown.
 
     ``factory()`` builds the node; one of ``config_errors`` (or an rclpy parameter error)
-    raised there prints ``<name>: cannot start: <reason>`` and returns 1.  Its parameter
+    raised there prints ``<name>: cannot start: <reason>`` and returns 1, as does
+    ``preflight(argv)`` raising one of them before ``rclpy.init`` (the params files' checks,
+    cocpg_ros/params_file.py) and an error of rcl's own in ``rclpy.init``.  Its parameter
     services are guarded (:func:`~cocpg_ros.ros_params.guard_parameter_services`) and it
     spins with :func:`spin`, which outlives a callback that raises.  Sets the GIL switch
     interval to ``GIL_SWITCH_INTERVAL_S`` first: the sample thread shares the GIL with the
@@ -386,11 +396,18 @@ def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None)
                                      rclpy.exceptions.ParameterException)
     try:
         stop.interruptible = True
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        argv = sys.argv if args is None else args
+        try:
+            if preflight is not None:
+                preflight(argv)
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except tuple(config_errors) + (_rclpy.RCLError,) as e:
+            print(f'{name}: cannot start: {one_line(e)}', file=sys.stderr)
+            return 1
         try:
             node = factory()
         except errors as e:
-            print(f'{name}: cannot start: {e}', file=sys.stderr)
+            print(f'{name}: cannot start: {one_line(e)}', file=sys.stderr)
             return 1
         guard_parameter_services(node)
         notice_clock_wait(node)

@@ -31,9 +31,11 @@ parameters.
 
 import sys
 
+from cocpg_ros import params_file
 from cocpg_ros.cocpg_node import CocpgNode, ConfigError
 from cocpg_ros.fixed_rate import run_node
 from cocpg_ros.handoff import HandoffTimeout
+from cocpg_ros.params_file import ParamsFileError
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 
 # The deactivate blend may take this much longer than transition_time (the limits may slow
@@ -150,7 +152,8 @@ class CocpgLifecycleNode(CocpgNode, LifecycleNode):
 
 def main(args=None):
     """Run the lifecycle node until Ctrl-C or shutdown; exit 1 naming a bad parameter."""
-    return run_node(CocpgLifecycleNode, 'cocpg_lifecycle_node', (ConfigError,), args)
+    return run_node(CocpgLifecycleNode, 'cocpg_lifecycle_node',
+                    (ConfigError, ParamsFileError), args, preflight=params_file.preflight)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,60 @@
+"""
+Params files the node cannot use are refused at start, in one line, before rcl reads them.
+
+A file holding nothing for the node (a section named after the executable, an empty file)
+used to start the node on its defaults in silence; malformed YAML ended in rcl's traceback;
+a million-element array kept rcl's parser busy for minutes.  Each is started here as
+``cocpg_node --ros-args --params-file FILE`` and must exit 1 with one line on stderr that
+names the file and the problem.
+"""
+
+import subprocess
+import sys
+import time
+
+from ros_helpers import node_env
+
+CASES = {
+    # name: (file text, what the line must say)
+    'wrong_section': ('cocpg_node:\n  ros__parameters:\n    omega: 0.5\n'
+                      '    max_velocity: [2.0, 2.0, 4.0, 4.0]\n',
+                      ["sections found are 'cocpg_node'", "'/**'", "'cocpg'"]),
+    'empty': ('# only a comment\n', ['empty']),
+    'tabs': ('cocpg:\n  ros__parameters:\n\tomega: 1.0\n', ['not valid YAML', 'line 3']),
+    'huge_array': (None, ['bytes, more than a params file may have']),
+    'long_array': ('cocpg:\n  ros__parameters:\n    harmonic.right_hip: ['
+                   + ', '.join(['1.0'] * 2001) + ']\n', ['2001 values']),
+    'mixed': ('cocpg:\n  ros__parameters:\n    max_velocity: [2, 2.0, 4, 4]\n',
+              ['max_velocity', 'mixes']),
+}
+
+
+def test_unusable_params_files_are_refused_in_one_line(tmp_path):
+    procs = {}
+    for name, (text, _) in CASES.items():  # all at once: the node's imports take seconds
+        path = tmp_path / f'{name}.yaml'
+        if text is None:  # 1M elements, 5 MB
+            text = ('cocpg:\n  ros__parameters:\n    harmonic.right_hip: ['
+                    + ', '.join(['1.0'] * 1_000_000) + ']\n')
+        path.write_text(text)
+        procs[name] = (time.monotonic(), subprocess.Popen(
+            [sys.executable, '-m', 'cocpg_ros.cocpg_node', '--ros-args', '--params-file',
+             str(path)], env=node_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True))
+    results = {}
+    t_end = time.monotonic() + 60
+    for name, (t0, proc) in procs.items():
+        try:
+            results[name] = proc.communicate(timeout=max(t_end - time.monotonic(), 0.1))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            results[name] = proc.communicate()
+    for name, (out, err) in results.items():
+        proc = procs[name][1]
+        lines = [ln for ln in (out + err).splitlines() if ln.strip()]
+        assert proc.returncode == 1, f'{name}: exit {proc.returncode}: {out}{err}'
+        assert len(lines) == 1, f'{name}: {len(lines)} lines:\n' + '\n'.join(lines)
+        line = lines[0]
+        assert line.startswith('cocpg_node: cannot start: ') and f'{name}.yaml' in line, line
+        for part in CASES[name][1]:
+            assert part in line, f'{name}: {part!r} not in {line!r}'
