@@ -22,30 +22,27 @@ thread at its first spin, so ``rclpy.spin(CocpgNode())`` and any executor (compo
 work as ``cocpg_node`` (run_node) does.
 """
 
-from concurrent.futures import ProcessPoolExecutor
 import math
-import multiprocessing
-import os
 import sys
 import time
 from typing import List, Optional
 
-from cocpg_core.cycle import compute_locked_cycle, is_cached, locked_cycle, store_locked_cycle
 from cocpg_core.limits import widenings
 from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapConfig
 from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
                                   Limits, Reference)
 from cocpg_ros import packed, params_file
+from cocpg_ros.calibration import CalibrationCancelled, Calibrations
 from cocpg_ros.fixed_rate import FixedRateLoop, GIL_SWITCH_INTERVAL_S, run_node
 from cocpg_ros.handoff import Handoff, HandoffTimeout
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
                                    NODE_PARAMS, ordered, PARAMS)
 from cocpg_ros.params_file import ParamsFileError
+from cocpg_ros.priority_lane import PriorityLane
 from cocpg_ros.ros_params import declare_table, guard_parameter_services
 from cocpg_ros.start_pose import START_POSES, StartPose
 from cocpg_ros.sync_wiring import SyncWiring
-from cocpg_ros.worker import init_worker, stop_pool, stop_signals_blocked
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -55,7 +52,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-WORKER_NICENESS = 10  # the calibration worker yields the CPU to the sample thread
 # Kept for code that imported them from here (the table is cocpg_ros/node_params.py).
 DOUBLE_ARRAYS = {n: (PARAMS[n].text, PARAMS[n].declared_default)
                  for n in ordered('double_array') if PARAMS[n].group == 'node'}
@@ -125,6 +121,7 @@ class CocpgNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._double_names = names('double')
         self._array_names = names('double_array')
+        self._calibrations = Calibrations()  # new shapes' locked cycles, in a worker
         self._accept_integer_overrides()
         self._declare()
         self._check_overrides()
@@ -175,8 +172,10 @@ class CocpgNode(Node):
                             qos_profile=qos_profile_parameters)
         self.create_service(Trigger, '~/perturb', self._srv_perturb,
                             qos_profile=qos_profile_parameters)
-        self.create_service(SetBool, '~/enable', self._srv_enable,
-                            qos_profile=qos_profile_parameters)
+        # ~/enable on a lane of its own (cocpg_ros/priority_lane.py): a stop never waits
+        # behind a calibration or a flood of calls on this node's executor.
+        self._lane = PriorityLane(self)
+        self._lane.add_service(SetBool, '~/enable', self._srv_enable_batch)
 
         # Published as pre-serialized bytes (cocpg_ros/packed.py, about half the Python cost
         # of a publish): exact CDR templates whose stamp and numbers each sample rewrites.
@@ -189,10 +188,11 @@ class CocpgNode(Node):
                                       between=self._commands.drain)
         self._limit_events_seen = 0  # limit events at the last diagnostics
         self._fault_logged = False
-        self._pool = None
         self._stopping = False  # set by begin_shutdown: walking is refused from then on
+        self._early_stop = None  # the blend request_stop posted (a Command)
         self.create_timer(1.0, self._publish_diagnostics)
         guard_parameter_services(self)
+        self._lane.start()
         # The first spin starts the sample loop (rclpy.spin(node), an executor the node was
         # added to); run_node starts it before spinning, and then this does nothing.
         self._autostart = self.create_timer(0.001, self._start_on_spin)
@@ -253,6 +253,8 @@ class CocpgNode(Node):
                                   f'deg) is outside its position_limits')
         try:
             self._calibrate(params.shape)
+        except CalibrationCancelled as e:
+            raise ConfigError(f'not applied: {e}') from None
         except RuntimeError as e:
             raise ConfigError(f'shape {dict(zip(SHAPE_NAMES, params.shape))} gives no '
                               f'locked gait: {e}') from None
@@ -278,28 +280,12 @@ class CocpgNode(Node):
         """
         Make sure the locked cycle of ``shape`` is known (0.1 s to 8 s for a new shape).
 
-        A new shape is calibrated in a worker process: done in this process it would hold
-        the GIL and delay the sample thread by milliseconds.  Waiting for the worker
-        releases the GIL.  Before the node runs (at start) it is computed here.
+        In the worker process once the node runs (cocpg_ros/calibration.py: done in this
+        process it would hold the GIL and delay the sample thread by milliseconds), here
+        before.  A stop cancels it (CalibrationCancelled).
         """
-        if is_cached(shape):
-            return
         sampler = getattr(self, '_sampler', None)
-        if sampler is None or not sampler.running:
-            locked_cycle(shape)
-            return
-        if self._pool is None:
-            self._start_pool()
-        store_locked_cycle(shape, self._pool.submit(compute_locked_cycle, shape).result())
-
-    def _start_pool(self) -> None:
-        # A spawned (not forked: DDS threads) worker at low priority, warmed up at once so
-        # that its imports do not compete with the sample thread when a shape changes.
-        self._pool = ProcessPoolExecutor(max_workers=1, initializer=init_worker,
-                                         initargs=(WORKER_NICENESS, os.getpid()),
-                                         mp_context=multiprocessing.get_context('spawn'))
-        with stop_signals_blocked():  # the worker ignores them, from its very start
-            self._pool.submit(is_cached, (0.0,) * 6)
+        self._calibrations.ensure(shape, in_worker=sampler is not None and sampler.running)
 
     def _pre_set(self, parameters: List[Parameter]) -> List[Parameter]:
         return [_as_doubles(p) if p.name in self._double_names | self._array_names else p
@@ -426,10 +412,35 @@ class CocpgNode(Node):
                       f'{ref.transition_time:g} s')
 
     def _srv_enable(self, request, response):
-        if self._refused(response):
-            return response
-        response.success, response.message = self.set_walking(request.data)
-        return response
+        return self._srv_enable_batch([request])[0]
+
+    def _srv_enable_batch(self, requests) -> list:
+        """
+        Answer ``~/enable`` calls (the priority lane's batch, oldest first) in one hand-off.
+
+        Applied in order by one command on the sample thread; a stop among them also
+        cancels the calibration under way (cocpg_ros/calibration.py).
+        """
+        responses = [SetBool.Response() for _ in requests]
+        todo = [(r, q) for r, q in zip(responses, requests) if not self._refused(r)]
+        if not todo:
+            return responses
+        switches = []
+        for r, q in todo:
+            if q.data and self._stopping:
+                r.success, r.message = self._SHUTTING_DOWN
+            else:
+                switches.append((r, self._switch(bool(q.data))))
+        try:
+            answers = self._commands.call(lambda: [fn() for _, fn in switches])
+        except HandoffTimeout as e:
+            answers = [(False, f'not applied: {e}')] * len(switches)
+        for (r, _), (ok, message) in zip(switches, answers):
+            r.success, r.message = ok, message
+        if any(not q.data for _, q in todo):
+            self._calibrations.cancel()
+            self._calibrations.kill()
+        return responses
 
     # -- walking and standing: ~/enable, the shutdown, the lifecycle node ------------------
     # One code path between walking and standing, for ~/enable, for the blend to standing on
@@ -439,6 +450,8 @@ class CocpgNode(Node):
     # over transition_time, within every output limit.  Once shutting down, walking is
     # refused.
 
+    _SHUTTING_DOWN = (False, 'refused: the node is shutting down (blending to standing)')
+
     def set_walking(self, walking: bool, max_blend_s: Optional[float] = None):
         """
         Blend to walking (True) or to the standing pose (False); return (success, message).
@@ -447,8 +460,14 @@ class CocpgNode(Node):
         """
         walking = bool(walking)
         if walking and self._stopping:
-            return False, 'refused: the node is shutting down (blending to standing)'
+            return self._SHUTTING_DOWN
+        try:
+            return self._commands.call(self._switch(walking, max_blend_s))
+        except HandoffTimeout as e:
+            return False, f'not applied: {e}'
 
+    def _switch(self, walking: bool, max_blend_s: Optional[float] = None):
+        """Return the command (for the sample thread) of :meth:`set_walking`."""
         def switch():
             ref = self._ref
             if max_blend_s is not None and ref.transition_time > max_blend_s:
@@ -458,11 +477,24 @@ class CocpgNode(Node):
             what = 'walking' if walking else 'standing'
             return True, (f'already {what}' if was == walking else
                           f'blending to {what} over {ref.transition_time:g} s')
+        return switch
 
-        try:
-            return self._commands.call(switch)
-        except HandoffTimeout as e:
-            return False, f'not applied: {e}'
+    def request_stop(self) -> None:
+        """
+        Begin the stop of a SIGINT/SIGTERM at once, from the signal handler itself.
+
+        The main thread may be inside a callback (a calibration: seconds): this posts the
+        blend to standing to the sample thread and cancels the calibrations without taking
+        a lock or waiting (cocpg_ros/stop_signals.py calls it); :meth:`begin_shutdown`
+        follows when the executor is free.
+        """
+        self._stopping = True
+        self._calibrations.cancel('the node is shutting down')
+        # Only onto a running sample thread's queue: without one, post() would run the
+        # command here, under a lock the interrupted main thread may hold.
+        if self._ref.fault is None and self._publishing and self._loop_running():
+            self._early_stop = self._commands.post(
+                self._switch(False, SHUTDOWN_BLEND_MAX_S))
 
     def begin_shutdown(self) -> float:
         """
@@ -472,6 +504,8 @@ class CocpgNode(Node):
         seconds (0 when there is nothing to blend: already standing, a fault, no loop).
         """
         self._stopping = True
+        self._calibrations.cancel('the node is shutting down')
+        self._calibrations.kill()
         ref = self._ref
         if ref.fault is not None:
             self.get_logger().warning(f'shutting down while holding the last safe reference '
@@ -479,7 +513,12 @@ class CocpgNode(Node):
             return 0.0
         if self._nothing_to_blend():
             return 0.0
-        _, message = self.set_walking(False, max_blend_s=SHUTDOWN_BLEND_MAX_S)
+        early = self._early_stop
+        if early is not None and early.done.wait(self._commands.timeout_s) and \
+                early.error is None:
+            message = early.result[1]  # the signal handler's blend (request_stop)
+        else:
+            message = self.set_walking(False, max_blend_s=SHUTDOWN_BLEND_MAX_S)[1]
         self.get_logger().info(f'shutting down: {message}')
         return 0.0 if self.shutdown_done() else ref.transition_time
 
@@ -622,8 +661,7 @@ class CocpgNode(Node):
         if sys.getswitchinterval() > GIL_SWITCH_INTERVAL_S:
             sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
         self._sampler.start()
-        if self._pool is None:
-            self._start_pool()
+        self._calibrations.start()
 
     def _start_on_spin(self) -> None:
         self._autostart.cancel()
@@ -634,13 +672,12 @@ class CocpgNode(Node):
         """Stop the sample thread and the calibration worker (again: nothing)."""
         self._autostart.cancel()
         self._sampler.stop()
-        if self._pool is not None:
-            stop_pool(self._pool)
-            self._pool = None
+        self._calibrations.stop()
 
     def destroy_node(self):
         """Stop the sample loop and the worker, then destroy the node."""
         self.stop()
+        self._lane.stop()
         self._sync.close()
         return super().destroy_node()
 

@@ -411,6 +411,7 @@ def run_node(factory: Callable, name: str, config_errors: tuple = (), args=None,
             return 1
         guard_parameter_services(node)
         notice_clock_wait(node)
+        stop.on_first = getattr(node, 'request_stop', None)
         stop.interruptible = False
         if stop.requested:
             return 0

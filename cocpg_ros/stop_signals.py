@@ -13,6 +13,9 @@ signal_handler_options=SignalHandlerOptions.NO)`` and install :class:`StopSignal
 - a repeat within ``REPEAT_S`` of the first is the same stop (terminal plus launch) and is
   ignored; one later than that sets ``forced``: stop now, skipping whatever is left of the
   orderly stop (it is still handled, never raised);
+- ``on_first``, if set, is called by the first signal's handler itself: it begins the stop
+  while the main thread may still be busy (cocpg_node posts its blend to standing and
+  cancels its calibrations), so it must not wait or take a lock;
 - while ``interruptible`` (a process that is still starting up, where nothing needs an
   orderly stop yet) a signal raises :class:`StopRequested` at once instead, so a Ctrl-C
   during a long start-up does not wait for it.
@@ -40,6 +43,7 @@ class StopSignals:
         self.count = 0
         self.forced = False
         self.interruptible = False
+        self.on_first = None
         self._previous = {}
 
     @property
@@ -77,6 +81,11 @@ class StopSignals:
         self.last = signal.Signals(signum).name
         if self.first is None:
             self.first, self.name = now, signal.Signals(signum).name
+            if self.on_first is not None:
+                try:
+                    self.on_first()
+                except Exception:  # noqa: B902 - the orderly stop follows regardless
+                    pass
         elif now - self.first > REPEAT_S:
             self.forced = True
         if self.interruptible:

@@ -166,7 +166,7 @@ def test_an_executor_of_several_nodes_spins_it_and_destroying_it_stops_its_loop(
         time.sleep(0.2)  # the executor's wait no longer holds the node's entities
         node.destroy_node()  # a component unloaded while the executor runs on
         destroyed_ns = time.time_ns()
-        assert not node._sampler.alive and node._pool is None
+        assert not node._sampler.alive and node._calibrations._pool is None
         time.sleep(0.5)  # what was in flight arrives; nothing newer may
         # A sample is stamped with its time, before it is published (system clock).
         assert max(listener.stamps) <= destroyed_ns
