@@ -36,6 +36,7 @@ from cocpg_ros import packed, params_file
 from cocpg_ros.calibration import CalibrationCancelled, Calibrations
 from cocpg_ros.fixed_rate import FixedRateLoop, GIL_SWITCH_INTERVAL_S, run_node
 from cocpg_ros.handoff import Handoff, HandoffTimeout
+from cocpg_ros.log_outlet import LogOutlet
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
                                    NODE_PARAMS, ordered, PARAMS)
 from cocpg_ros.params_file import ParamsFileError
@@ -119,6 +120,9 @@ class CocpgNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        # Every line of this node through a queue and a thread of its own: a stderr nobody
+        # reads must not stall the sample thread (cocpg_ros/log_outlet.py).
+        self._outlet = LogOutlet(super().get_logger())
         self._double_names = names('double')
         self._array_names = names('double_array')
         self._calibrations = Calibrations()  # new shapes' locked cycles, in a worker
@@ -196,6 +200,11 @@ class CocpgNode(Node):
         # The first spin starts the sample loop (rclpy.spin(node), an executor the node was
         # added to); run_node starts it before spinning, and then this does nothing.
         self._autostart = self.create_timer(0.001, self._start_on_spin)
+
+    def get_logger(self):
+        """Return the node's logger: a :class:`LogOutlet` (it never blocks the caller)."""
+        outlet = self.__dict__.get('_outlet')
+        return outlet if outlet is not None else super().get_logger()
 
     # -- parameters ------------------------------------------------------------------------
 
@@ -334,8 +343,8 @@ class CocpgNode(Node):
         self._accepted = cfg
         applied = self._commands.post(self._apply_config, cfg)
         self._sync.apply(cfg['sync'])
-        self.get_logger().info('parameters changed: ' + ', '.join(
-            f'{p.name}={p.value}' for p in parameters))
+        # One line per burst of changes (a tuning script may set hundreds a second).
+        self._outlet.burst('parameters changed', {p.name: p.value for p in parameters})
         if not applied.done.wait(self._commands.timeout_s):
             self.get_logger().warning('the sample thread has not applied the parameters yet')
 
@@ -679,6 +688,7 @@ class CocpgNode(Node):
         self.stop()
         self._lane.stop()
         self._sync.close()
+        self._outlet.close()
         return super().destroy_node()
 
     def _publish_sample(self, stamp_ns: int):

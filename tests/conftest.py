@@ -43,7 +43,8 @@ def copy_package(workspace) -> None:
 # Modules whose tests start nodes or tools as separate processes (DDS, subprocess).
 PROCESS_MODULES = frozenset({
     'test_bad_bags', 'test_bags', 'test_cli', 'test_colcon', 'test_daq_node', 'test_demo',
-    'test_evaluate_cli', 'test_hardening_files', 'test_hardening_params', 'test_hardening_stops',
+    'test_evaluate_cli', 'test_hardening_files', 'test_hardening_logging',
+    'test_hardening_params', 'test_hardening_stops',
     'test_hardening_services', 'test_long_run',
     'test_node', 'test_node_simtime', 'test_node_startup', 'test_node_sync',
     'test_process_faults', 'test_recorder',
