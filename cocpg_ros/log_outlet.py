@@ -136,9 +136,22 @@ class LogOutlet:
                     self._logger.warning(f'{lost} log line(s) dropped: the log stream '
                                          'was not read')
                     continue
-                level, text = queue.popleft()
-                getattr(self._logger, level)(text)
+                self._write(*queue.popleft())
                 self.written += 1
+
+    def _write(self, level: str, text: str) -> None:
+        # One call site per level: rclpy refuses two severities from one line of code.
+        log = self._logger
+        if level == 'info':
+            log.info(text)
+        elif level == 'warning':
+            log.warning(text)
+        elif level == 'error':
+            log.error(text)
+        elif level == 'debug':
+            log.debug(text)
+        else:
+            log.fatal(text)
 
     def flush(self, timeout_s: float) -> bool:
         """Wait up to ``timeout_s`` for the queue to be written; return True if it was."""

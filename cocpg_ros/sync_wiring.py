@@ -31,6 +31,7 @@ from typing import Callable, Dict, List
 from cocpg_core.sync import (map_offset, merge, PhaseHistory, PhaseSync, STATES, SYNC_SPECS,
                              SyncConfig)
 from cocpg_ros.gait_io import JOINT_TOPIC
+from cocpg_ros.measurement_gate import MeasurementGate
 from cocpg_ros.node_params import names, NODE_PARAMS
 from cocpg_ros.packed import JointStateReader
 from cocpg_ros.ros_params import declare_table
@@ -94,7 +95,11 @@ class SyncWiring:
         self._poll = None  # the timer that takes the measurements (while enabled)
         self._drop_before = None  # s: at the first take after enabling, older stamps go
         self._malformed = 0  # measurements that could not be read
-        self._index = None  # (names, index of the driving hip, of the other hip or None)
+        # (names, index of the driving hip or None, of the other hip or None, names listed)
+        self._index = None
+        # Measurements that do not fit (names against positions, the joint, the stamps)
+        # are refused before the estimator sees them (cocpg_ros/measurement_gate.py).
+        self._gate = MeasurementGate()
         self._qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = node.create_publisher(Float64MultiArray, '~/sync', self._qos)
         self._msg = Float64MultiArray()
@@ -119,6 +124,7 @@ class SyncWiring:
         if cfg['enabled'] and not self.enabled:
             self.enabled = True
             self.ps.start()
+            self._gate.restart(self._now())
             self._listen()
             # What the reader kept while the sync was off: the last sync.backlog s of it.
             self._drop_before = self._now() - backlog
@@ -203,8 +209,13 @@ class SyncWiring:
     def _now(self) -> float:
         return self.node.get_clock().now().nanoseconds * 1e-9
 
-    def _values(self, raw: bytes):
-        """Return (stamp, driving hip, other hip or None) of a serialized measurement."""
+    def _values(self, raw: bytes, now: float):
+        """
+        Return (stamp, driving hip, other hip or None, why refused) of a measurement.
+
+        ``why`` is '' for a measurement the sync may take, else the reason it is refused
+        (its names against its positions, the joint; cocpg_ros/measurement_gate.py).
+        """
         stamp, names, pos = JointStateReader.read(raw)
         idx = self._index
         if idx is None or idx[0] != names:
@@ -212,13 +223,15 @@ class SyncWiring:
             other = hips[1] if self.joint == hips[0] else hips[0]
             listed = JointStateReader.read(raw, decode_names=True)[1]
             idx = self._index = (names, listed.index(self.joint) if self.joint in listed
-                                 else None, listed.index(other) if other in listed else None)
-        if idx[1] is None or idx[1] >= len(pos):
-            return stamp, math.nan, None  # the joint is missing: an invalid sample
+                                 else None, listed.index(other) if other in listed else None,
+                                 listed)
+        missing = '' if idx[1] is not None else (
+            f'no joint {self.joint!r} (sync.joint) among the names {list(idx[3])[:8]}')
+        why = self._gate.shape(len(idx[3]), len(pos), missing, now)
+        if why:
+            return stamp, math.nan, None, why
         value = pos[idx[1]]
-        if idx[2] is None or idx[2] >= len(pos):
-            return stamp, value, None
-        return stamp, value, pos[idx[2]]
+        return stamp, value, None if idx[2] is None else pos[idx[2]], ''
 
     def _take_measurements(self) -> None:
         """Take every measurement that arrived since the last call (the poll timer)."""
@@ -239,15 +252,17 @@ class SyncWiring:
             if got is None:
                 return
             try:
-                stamp, value, other = self._values(got[0])
+                stamp, value, other, why = self._values(got[0], now)
             except ValueError as e:
                 self._malformed += 1
                 if self._malformed <= 3:
                     self.node.get_logger().warning(f'sync: a measurement on '
                                                    f'{sub.topic_name} could not be read: {e}')
-                stamp, value, other = math.nan, math.nan, None
+                stamp, value, other, why = math.nan, math.nan, None, ''
             if drop is not None and stamp < drop:
                 continue  # kept while the sync was off, older than sync.backlog
+            if why or (math.isfinite(stamp) and self._gate.check(stamp, now)):
+                continue  # refused: the sync runs free as on a dropout (diagnostics say why)
             self._on_measurement(stamp, value, other, now)
 
     def _on_measurement(self, stamp: float, value: float, other, now: float) -> None:
@@ -291,7 +306,7 @@ class SyncWiring:
             self._steer(steer)
         # Logged once a fault (its reason), not again as the omega in its text moves.
         warning = self.warning()
-        key = self.ps.reason if warning else ''
+        key = (self.ps.reason, self._gate.reason) if warning else ''
         if warning and key != self._warned:
             self.node.get_logger().warning(warning)
         self._warned = key
@@ -309,9 +324,15 @@ class SyncWiring:
 
     def warning(self) -> str:
         """Return the sync's warning for the diagnostics ('' when none)."""
-        if self.enabled and self.ps.state == 'free':
-            return f'sync running free at {self._ref.omega:.3f} Hz: {self.ps.reason}'
-        return ''
+        if not self.enabled:
+            return ''
+        parts = []
+        if self.ps.state == 'free':
+            parts.append(f'sync running free at {self._ref.omega:.3f} Hz: {self.ps.reason}')
+        refused = self._gate.warning(self._now())
+        if refused:
+            parts.append(f'sync: {refused}')
+        return '; '.join(parts)
 
     def diagnostics(self) -> Dict[str, str]:
         """Return the sync's diagnostics key/values."""
@@ -322,4 +343,5 @@ class SyncWiring:
                'sync_phase_error': f'{ps.phase_error:+.4f}' if ps.phase_error is not None
                else '-', 'sync_reason': ps.reason or '-'}
         out.update({f'sync_{k}': str(v) for k, v in ps.counters.items()})
+        out.update(self._gate.diagnostics())
         return out

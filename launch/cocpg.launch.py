@@ -79,7 +79,18 @@ def generator(context, *args, **kwargs):
         raise FileNotFoundError(f'launch argument params_file:={params_file}: no such file')
     parameters = [params_file]
     if ns:
-        parameters.append(params_for_namespace(params_file, ns))
+        # The node refuses a params file with nothing for it: the file goes to it only if
+        # one of its sections applies to /NS/cocpg (a wildcard), its node's own sections as
+        # a dict for the full name.
+        from cocpg_ros.params_file import matching_sections, ParamsFileError
+        own = params_for_namespace(params_file, ns)
+        try:
+            matching_sections(params_file, NODE_NAME, ns)
+        except ParamsFileError as e:
+            if not own:
+                raise ValueError(f'launch argument params_file:={params_file}: {e}') from None
+            parameters = []
+        parameters.append(own)
     overrides = {'use_sim_time': boolean(context, 'use_sim_time')}
     sync = boolean(context, 'sync', allow_empty=True)
     if sync is not None:

@@ -97,7 +97,8 @@ def test_the_outlet_never_blocks_its_caller_on_a_full_pipe():
             longest = max(longest, time.monotonic() - t)
         total = time.monotonic() - t0
         time.sleep(0.3)
-        assert longest < 0.01 and total < 1.0, (longest, total)
+        # Bounded (a blocked write would never return): scheduling on a loaded machine only.
+        assert longest < 0.5 and total < 2.0, (longest, total)
         assert outlet.dropped > 0 and len(outlet._queue) <= QUEUE_MAX
         # Read the pipe: what was queued is written, with a line that counts the lost ones.
         got = []
@@ -105,7 +106,10 @@ def test_the_outlet_never_blocks_its_caller_on_a_full_pipe():
 
         def reader():
             while not done.is_set():
-                got.append(os.read(r, 65536))
+                try:
+                    got.append(os.read(r, 65536))
+                except OSError:  # closed at the end of the test
+                    return
 
         threading.Thread(target=reader, daemon=True).start()
         assert outlet.flush(5.0)

@@ -218,7 +218,8 @@ def _status_of(fqn):
     return convert
 
 
-def test_a_remapped_measurement_topic_is_followed_and_unreadable_messages_are_counted():
+def test_a_remapped_measurement_topic_is_followed_and_unreadable_messages_are_counted(
+        tmp_path):
     """
     Follow the node's remapping; count bytes that are not a JointState as invalid samples.
 
@@ -228,7 +229,10 @@ def test_a_remapped_measurement_topic_is_followed_and_unreadable_messages_are_co
     """
     remap = ('-r', '/daq/joint_states:=/wearer/joint_states', '-r', '__ns:=/w')
     daq = start_node(*remap, module='cocpg_ros.daq_node')
-    gen = start_node('--params-file', CONFIG, *remap, '-p', 'output_map:=paper',
+    # The shipped file's section 'cocpg:' is for /cocpg: for /w/cocpg the node would refuse it.
+    config = tmp_path / 'cocpg.yaml'
+    config.write_text(open(CONFIG).read().replace('\ncocpg:\n', '\n/w/cocpg:\n'))
+    gen = start_node('--params-file', str(config), *remap, '-p', 'output_map:=paper',
                      '-p', 'sync.enabled:=true')
     probe = Probe('probe_sync_remap')
     try:
