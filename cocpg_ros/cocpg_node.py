@@ -345,7 +345,7 @@ class CocpgNode(Node):
         self._sync.apply(cfg['sync'])
         # One line per burst of changes (a tuning script may set hundreds a second).
         self._outlet.burst('parameters changed', {p.name: p.value for p in parameters})
-        if not applied.done.wait(self._commands.timeout_s):
+        if not applied.wait(self._commands.timeout_s):
             self.get_logger().warning('the sample thread has not applied the parameters yet')
 
     def _apply_config(self, cfg: dict) -> None:
@@ -523,9 +523,9 @@ class CocpgNode(Node):
         if self._nothing_to_blend():
             return 0.0
         early = self._early_stop
-        if early is not None and early.done.wait(self._commands.timeout_s) and \
+        if early is not None and early.wait(self._commands.timeout_s) and \
                 early.error is None:
-            message = early.result[1]  # the signal handler's blend (request_stop)
+            message = early.result()[1]  # the signal handler's blend (request_stop)
         else:
             message = self.set_walking(False, max_blend_s=SHUTDOWN_BLEND_MAX_S)[1]
         self.get_logger().info(f'shutting down: {message}')

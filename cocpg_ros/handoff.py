@@ -22,6 +22,8 @@ back and not run (the caller reports that), so an answer never lies about what h
 """
 
 from collections import deque
+from concurrent import futures
+from concurrent.futures import Future
 import threading
 import time
 from typing import Callable, Optional
@@ -35,26 +37,36 @@ class HandoffTimeout(RuntimeError):
     """The sample thread did not take a command in time; it was not run."""
 
 
-class Command:
-    """One call ``fn(*args)`` to run on the owner thread; its result or exception."""
+class Command(Future):
+    """
+    One call ``fn(*args)`` to run on the owner thread: a standard ``concurrent.futures.Future``.
 
-    __slots__ = ('fn', 'args', 'result', 'error', 'done')
+    :meth:`run` sets its result or its exception; :attr:`error` is that exception (None
+    while not done or when it returned).
+    """
 
     def __init__(self, fn: Callable, args: tuple):
+        super().__init__()
         self.fn = fn
         self.args = args
-        self.result = None
-        self.error: Optional[BaseException] = None
-        self.done = threading.Event()
 
     def run(self) -> None:
-        """Run the call; keep its result or its exception; signal the waiter."""
+        """Run the call; keep its result or its exception; wake the waiter."""
         try:
-            self.result = self.fn(*self.args)
+            result = self.fn(*self.args)
         except Exception as e:  # noqa: B902 - handed back to the caller, never raised here
-            self.error = e
-        finally:
-            self.done.set()
+            self.set_exception(e)
+        else:
+            self.set_result(result)
+
+    def wait(self, timeout_s: Optional[float] = None) -> bool:
+        """Wait up to ``timeout_s`` (None: for ever) for the call; return True once done."""
+        return bool(futures.wait((self,), timeout=timeout_s).done)
+
+    @property
+    def error(self) -> Optional[BaseException]:
+        """Return the exception the call raised (None if not done, or if it returned)."""
+        return self.exception(timeout=0) if self.done() else None
 
 
 class Handoff:
@@ -142,21 +154,19 @@ class Handoff:
             entry = (cmd, True)
             self._queue.append(entry)
             deadline = t0 + timeout_s
-            while not cmd.done.wait(WAIT_SLICE_S if self._owner_running() else 0.0):
+            while not cmd.wait(WAIT_SLICE_S if self._owner_running() else 0.0):
                 if not self._owner_running():
                     self._drain_direct()
                 elif time.monotonic() >= deadline:
                     try:
                         self._queue.remove(entry)
                     except ValueError:  # taken meanwhile: it is running, wait for it
-                        cmd.done.wait()
+                        cmd.wait()
                         break
                     raise HandoffTimeout(f'the sample thread did not take the command within '
                                          f'{timeout_s:g} s')
             self.waits.append(time.monotonic() - t0)
-        if cmd.error is not None:
-            raise cmd.error
-        return cmd.result
+        return cmd.result()
 
     def _here(self) -> bool:
         """Return True when called on the owner thread itself (run at once, no queue)."""
