@@ -402,6 +402,14 @@ def _simulate(args) -> int:
     import numpy as np
     from cocpg_core.generator import check_state
     from cocpg_core.simulate import simulate
+    if args.params_file:
+        # The file as the node would take it: the same checks, the same messages.
+        from cocpg_core.cycle import locked_cycle
+        from cocpg_ros.node_config import ConfigError, validate_params_file
+        try:
+            validate_params_file(args.params_file, calibrate=locked_cycle)
+        except (ConfigError, ParamsFileError) as e:
+            raise UsageError(str(e)) from None
     params = build_params(args.params_file, args.set)
     out_map = build_map(args.params_file, args.set, args.output_map)
     state = None

@@ -28,8 +28,6 @@ import time
 from typing import List, Optional
 
 from cocpg_core.limits import widenings
-from cocpg_core.map_params import check_within_limits, COEFFICIENT_NAMES, MapConfig
-from cocpg_core.params import CocpgParams, PARAM_SPECS, SHAPE_NAMES
 from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
                                   Limits, Reference)
 from cocpg_ros import packed, params_file
@@ -37,12 +35,13 @@ from cocpg_ros.calibration import CalibrationCancelled, Calibrations
 from cocpg_ros.fixed_rate import FixedRateLoop, GIL_SWITCH_INTERVAL_S, run_node
 from cocpg_ros.handoff import Handoff, HandoffTimeout
 from cocpg_ros.log_outlet import LogOutlet
+from cocpg_ros.node_config import ConfigError, validate
 from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
                                    NODE_PARAMS, ordered, PARAMS)
 from cocpg_ros.params_file import ParamsFileError
 from cocpg_ros.priority_lane import PriorityLane
 from cocpg_ros.ros_params import declare_table, guard_parameter_services
-from cocpg_ros.start_pose import START_POSES, StartPose
+from cocpg_ros.start_pose import StartPose
 from cocpg_ros.sync_wiring import SyncWiring
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
@@ -66,30 +65,6 @@ SHUTDOWN_REST_POSE = 1e-5
 SHUTDOWN_REST_SPEED = 1e-3
 
 
-# The output map's parameters (issue 11) are rows of the table (group 'map'): all live;
-# coefficients, cadence and follow_cadence ramp in over transition_time, a switch of
-# output_map cross-fades the two maps' outputs; a change is refused with the reason when a
-# coefficient array is malformed or its curve (at any omega) leaves position_limits; a later
-# narrowing of position_limits is not refused on account of the curve (the limiter acts and
-# diagnostics report it).
-MAP_NAMES = names(group='map')
-
-
-def _map_config(value, changes: dict, limits) -> MapConfig:
-    """Validate the map parameters; check the curve against the limits if the map changes."""
-    try:
-        cfg = MapConfig(kind=value('output_map'),
-                        coefficients=tuple(value(n) for n in COEFFICIENT_NAMES),
-                        cadence=float(value('harmonic.cadence')),
-                        follow_cadence=float(value('harmonic.follow_cadence')))
-        if not changes or MAP_NAMES & set(changes):
-            check_within_limits(cfg, [v / DEG for v in limits.lower],
-                                [v / DEG for v in limits.upper])
-    except (TypeError, ValueError) as e:
-        raise ConfigError(str(e)) from None
-    return cfg
-
-
 # start_pose and allow_widening_limits (issue 14) are rows of the table; both read-only:
 # they decide what may happen live, so nothing live may change them.
 LIMIT_NAMES = ('position_limits', 'max_velocity', 'max_acceleration')
@@ -97,10 +72,6 @@ START_ALIGN_S = 0.5  # s: how long a start may wait for the latest measurement t
 START_SLACK_NS = 100_000  # ns: stamp jitter allowed in that wait
 STANDING_TOLERANCE = 1e-9  # rad: the output is at the standing pose (and 1e-6 rad/s: still)
 SHUTDOWN_POLL_S = 0.1  # longest wait of shutdown_done() for the sample thread's answer (s)
-
-
-class ConfigError(ValueError):
-    """A parameter value the node cannot start with; the message names it."""
 
 
 def _as_doubles(param: Parameter) -> Parameter:
@@ -239,47 +210,9 @@ class CocpgNode(Node):
         def value(name):
             return changes[name] if name in changes else self.get_parameter(name).value
 
-        try:
-            params = CocpgParams(**{s.name: value(s.name) for s in PARAM_SPECS})
-        except ValueError as e:
-            raise ConfigError(str(e)) from None
-        try:
-            arrays = {name: check_array(name, value(name))
-                      for name in ordered('double_array')}
-        except ValueError as e:
-            raise ConfigError(str(e)) from None
-        pl = arrays['position_limits']
-        try:
-            limits = Limits(lower=tuple(pl[0::2]), upper=tuple(pl[1::2]),
-                            max_velocity=tuple(arrays['max_velocity']),
-                            max_acceleration=tuple(arrays['max_acceleration']))
-        except ValueError as e:
-            raise ConfigError(str(e)) from None
-        for j, joint in enumerate(JOINTS):
-            pose = arrays['standing_pose'][j] * DEG
-            if not limits.lower[j] <= pose <= limits.upper[j]:
-                raise ConfigError(f'standing_pose of {joint} ({arrays["standing_pose"][j]:g} '
-                                  f'deg) is outside its position_limits')
-        try:
-            self._calibrate(params.shape)
-        except CalibrationCancelled as e:
-            raise ConfigError(f'not applied: {e}') from None
-        except RuntimeError as e:
-            raise ConfigError(f'shape {dict(zip(SHAPE_NAMES, params.shape))} gives no '
-                              f'locked gait: {e}') from None
-        try:
-            sync = SyncWiring.config_from(value, self.joint_names_param())
-        except ValueError as e:
-            raise ConfigError(str(e)) from None
-        start_pose = value('start_pose')
-        if start_pose not in START_POSES:
-            raise ConfigError(f'start_pose must be one of {", ".join(START_POSES)}, got '
-                              f'{start_pose!r}')
-        return {'params': params, 'limits': limits, 'transition_time':
-                float(value('transition_time')), 'standing_pose': arrays['standing_pose'],
-                'perturbation': arrays['perturbation'], 'sync': sync,
-                'output_map': _map_config(value, changes, limits),
-                'start_pose': start_pose}
+        # One validation for the node and cocpg simulate (cocpg_ros/node_config.py).
+        return validate(value, self.joint_names_param(), self._calibrate, changes,
+                        cancelled=(CalibrationCancelled,))
 
     def joint_names_param(self) -> List[str]:
         """Return the (read-only) joint names."""

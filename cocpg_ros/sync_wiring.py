@@ -28,10 +28,10 @@ from collections import deque
 import math
 from typing import Callable, Dict, List
 
-from cocpg_core.sync import (map_offset, merge, PhaseHistory, PhaseSync, STATES, SYNC_SPECS,
-                             SyncConfig)
+from cocpg_core.sync import map_offset, merge, PhaseHistory, PhaseSync, STATES
 from cocpg_ros.gait_io import JOINT_TOPIC
 from cocpg_ros.measurement_gate import MeasurementGate
+from cocpg_ros.node_config import sync_config
 from cocpg_ros.node_params import names, NODE_PARAMS
 from cocpg_ros.packed import JointStateReader
 from cocpg_ros.ros_params import declare_table
@@ -70,13 +70,7 @@ class SyncWiring:
     @staticmethod
     def config_from(value: Callable, joint_names: List[str]) -> dict:
         """Validate the sync parameters (``value(name)`` gives each); raise ValueError."""
-        cfg = SyncConfig(both_hips=bool(value(PREFIX + 'both_hips')),
-                         **{s.name: float(value(PREFIX + s.name)) for s in SYNC_SPECS})
-        joint = value(PREFIX + 'joint')
-        if joint not in joint_names[:2]:
-            raise ValueError(f'sync.joint must be a hip: {joint_names[0]!r} or '
-                             f'{joint_names[1]!r}, got {joint!r}')
-        return {'config': cfg, 'enabled': bool(value(PREFIX + 'enabled')), 'joint': joint}
+        return sync_config(value, joint_names)
 
     def __init__(self, node, commands, ref, cfg: dict):
         self.node = node

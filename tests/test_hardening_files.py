@@ -58,3 +58,48 @@ def test_unusable_params_files_are_refused_in_one_line(tmp_path):
         assert line.startswith('cocpg_node: cannot start: ') and f'{name}.yaml' in line, line
         for part in CASES[name][1]:
             assert part in line, f'{name}: {part!r} not in {line!r}'
+
+
+def _edit(text, key, value):
+    """Return the params file ``text`` with the line of parameter ``key`` set to ``value``."""
+    lines = [f'    {key}: {value}' if ln.strip().startswith(f'{key}:') else ln
+             for ln in text.splitlines()]
+    assert lines != text.splitlines(), key
+    return '\n'.join(lines) + '\n'
+
+
+# Files the node refuses that cocpg simulate used to accept: (parameter, value).
+REFUSED_BY_BOTH = {
+    'inverted_limits': ('position_limits', '[0.5, -0.5, -0.6, 1.0, -0.08, 1.5, -0.08, 1.5]'),
+    'standing_outside': ('standing_pose', '[0.0, 0.0, 2.0, 120.0]'),
+    'omega_min_above_max': ('sync.omega_min', '2.5'),
+    'sync_joint_knee': ('sync.joint', 'right_knee'),
+    'start_pose_sitting': ('start_pose', 'sitting'),
+}
+
+
+def test_the_node_and_cocpg_simulate_refuse_the_same_files_with_the_same_message(tmp_path):
+    from ros_helpers import CONFIG
+    base = open(CONFIG).read()
+    procs = {}
+    for name, (key, value) in REFUSED_BY_BOTH.items():
+        path = tmp_path / f'{name}.yaml'
+        path.write_text(_edit(base, key, value))
+        common = {'env': node_env(), 'stdout': subprocess.PIPE, 'stderr': subprocess.PIPE,
+                  'text': True}
+        procs[name] = (
+            path,
+            subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cocpg_node', '--ros-args',
+                              '--params-file', str(path)], **common),
+            subprocess.Popen([sys.executable, '-m', 'cocpg_ros.cli', 'simulate',
+                              '--params-file', str(path), '--duration', '1', '-o',
+                              str(tmp_path / f'{name}.csv')], **common))
+    for name, (path, node, sim) in procs.items():
+        node_err = node.communicate(timeout=90)[1].strip().splitlines()
+        sim_err = sim.communicate(timeout=90)[1].strip().splitlines()
+        assert node.returncode == 1 and len(node_err) == 1, (name, node_err)
+        assert sim.returncode == 2 and len(sim_err) == 1, (name, sim_err)
+        node_says = node_err[0].split('cocpg_node: cannot start: ', 1)[1]
+        sim_says = sim_err[0].split(f'error: {path}: ', 1)[1]
+        print(f'{name}: {node_says}')
+        assert node_says == sim_says, (name, node_says, sim_says)
