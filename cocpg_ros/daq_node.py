@@ -155,7 +155,7 @@ class DaqNode(Node):
         if rad.min() < lo or rad.max() > hi:
             self.get_logger().warning(
                 f'the recording spans {rad.min():.3f}..{rad.max():.3f} rad but the ADC '
-                f'covers {lo:.3f}..{hi:.3f} rad: samples outside will clip')
+                f'covers {lo:.4g}..{hi:.4g} rad: samples outside will clip')
         self._t = self.rec.t
         self._rad = rad
         self._contacts = self.rec.contacts

@@ -163,6 +163,12 @@ def _check_values(path: str, key: str, params: dict, prefix: str = '') -> None:
         if isinstance(value, dict):
             _check_values(path, key, value, full + '.')
         elif isinstance(value, list):
+            if not value and full in node_params.PARAMS:
+                # rcl takes [] as a parameter of no type ("not initialized"): say what fits.
+                try:
+                    check_value(full, value)
+                except ValueError as e:
+                    raise ParamsFileError(f'{path}: {key}: an empty array: {e}') from None
             if len(value) > MAX_ARRAY_LENGTH:
                 raise ParamsFileError(f'{path}: {key}: {full} has {len(value)} values; no '
                                       f'parameter takes more than {MAX_ARRAY_LENGTH}')

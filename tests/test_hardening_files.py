@@ -26,6 +26,9 @@ CASES = {
                    + ', '.join(['1.0'] * 2001) + ']\n', ['2001 values']),
     'mixed': ('cocpg:\n  ros__parameters:\n    max_velocity: [2, 2.0, 4, 4]\n',
               ['max_velocity', 'mixes']),
+    # rcl said "not initialized", without what is allowed
+    'empty_array': ('cocpg:\n  ros__parameters:\n    harmonic.right_hip: []\n',
+                    ['an empty array', 'odd number from 3 to']),
 }
 
 
