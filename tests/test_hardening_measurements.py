@@ -56,15 +56,23 @@ def bench():
         assert gen.returncode == 0 and 'Traceback' not in err, err
 
 
-def _send(pub, seconds, n_positions, stamp_step_s, per_wakeup=1):
-    """Publish a 1.3 Hz hip swing for ``seconds``; stamps ``stamp_step_s`` apart."""
+def _send(pub, seconds, n_positions, stamp_step_s, per_wakeup=1, speed=None):
+    """
+    Publish a 1.3 Hz hip swing (in stamp time) for ``seconds``.
+
+    Stamps ``stamp_step_s`` apart, or with ``speed`` advancing at ``speed`` times the clock
+    however fast this loop runs (on a loaded machine it runs below 1 kHz).
+    """
     t0 = time.monotonic()
     stamp0 = time.time_ns()
     k = 0
     while time.monotonic() - t0 < seconds:
         for _ in range(per_wakeup):
-            ts = stamp0 + int(k * stamp_step_s * 1e9)
-            phase = 2 * math.pi * SWING_HZ * k * stamp_step_s
+            if speed is None:
+                ts = stamp0 + int(k * stamp_step_s * 1e9)
+            else:
+                ts = stamp0 + int(speed * (time.monotonic() - t0) * 1e9)
+            phase = 2 * math.pi * SWING_HZ * (ts - stamp0) * 1e-9
             pos = [0.35 * math.sin(phase), -0.35 * math.sin(phase), 0.5, 0.5][:n_positions]
             msg = JointState(name=NAMES, position=pos)
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ts, 1_000_000_000)
@@ -114,5 +122,5 @@ def test_stamps_10_us_apart_are_refused_as_a_burst(bench):
 def test_stamps_at_twice_real_time_are_refused(bench):
     probe, pub, sync, diag = bench
     t_from = time.monotonic()
-    _send(pub, 4.0, 4, 0.002)
+    _send(pub, 4.0, 4, None, speed=2.0)
     _check(probe, sync, diag, t_from, 'ahead_of_time', ['ahead of the clock'])
