@@ -272,6 +272,10 @@ def read_bag(path: str, joint_names: Sequence[str] = JOINTS, topic: str = JOINT_
                 if missing:
                     raise GaitDataError(f'{path}: JointState lacks joint(s) '
                                         f'{", ".join(missing)}; it has {", ".join(names)}')
+                if len(msg.position) != len(names):
+                    raise GaitDataError(f'{path}: message {len(t)} on {topic} is a JointState '
+                                        f'with {len(names)} names and {len(msg.position)} '
+                                        'positions: each name needs its position')
                 idx = [names.index(j) for j in joint_names]
                 angles.append(np.degrees(np.asarray(msg.position, float)[idx]))
                 t.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)

@@ -79,6 +79,9 @@ def make_bad_bag(tmp_path, kind):
         return _write(bag, t, angles=a), 'finite'
     if kind == 'no_messages':
         return _write(bag, []), 'no messages'
+    if kind == 'names_positions':  # 4 names, 3 positions: it was called damaged
+        return _write(bag, t, angles=np.tile([10.0, -10.0, 20.0], (len(t), 1))), (
+            '4 names and 3 positions')
     if kind == 'unfinished':  # what a SIGKILLed recorder leaves: no summary, no metadata
         shutil.copytree(OPENSIM, bag)
         (bag / 'metadata.yaml').unlink()
@@ -89,7 +92,7 @@ def make_bad_bag(tmp_path, kind):
 
 
 KINDS = ['empty_file', 'truncated', 'wrong_type', 'missing_joints', 'stamps_back',
-         'stamps_repeat', 'nan_angle', 'no_messages', 'unfinished']
+         'stamps_repeat', 'nan_angle', 'no_messages', 'unfinished', 'names_positions']
 
 
 @pytest.mark.parametrize('kind', KINDS)
