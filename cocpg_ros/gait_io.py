@@ -213,9 +213,15 @@ def write_bag(rec: GaitRecording, out_dir: str, joint_names: Sequence[str] = JOI
 
 
 def bag_topics(path: str) -> dict:
-    """Return ``{topic: message type}`` of a bag; GaitDataError if it cannot be opened."""
+    """
+    Return ``{topic: message type}`` of a bag; GaitDataError if it cannot be opened.
+
+    A bag folder or a bare ``.mcap`` file, as :func:`read_bag` takes them.
+    """
     from rosbags.rosbag2 import Reader
-    if not os.path.isdir(path) or not os.path.exists(os.path.join(path, 'metadata.yaml')):
+    if not os.path.exists(path):
+        raise GaitDataError(f'{path}: no such bag')
+    if os.path.isdir(path) and not os.path.exists(os.path.join(path, 'metadata.yaml')):
         raise GaitDataError(f'{path}: not a rosbag2 folder (no metadata.yaml)')
     try:
         with Reader(path) as reader:

@@ -84,6 +84,8 @@ SLOW_TESTS = frozenset({
 NO_PROCESS_TESTS = frozenset({
     'test_read_bag_refuses_a_bad_bag_naming_it',  # test_bad_bags.py
     'test_truncation_anywhere_and_corrupt_bytes_never_crash_or_hang',
+    'test_a_bare_mcap_file_is_a_bag_for_every_tool',
+    'test_the_outlet_never_blocks_its_caller_on_a_full_pipe',  # test_hardening_logging.py
     'test_shipped_bags_hold_the_source_recordings',  # test_bags.py
     'test_gaitprint_signs_match_the_source_columns',
     'test_bad_bags_get_a_clear_error_naming_the_bag',

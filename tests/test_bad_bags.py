@@ -165,3 +165,13 @@ def test_daq_node_stops_on_each_bad_bag_with_one_line_naming_it(tmp_path):
                 str(bag) not in lines[0] or words not in lines[0]:
             failures.append(f'{k}: status {proc.returncode}, stderr {err!r}')
     assert not failures, '\n'.join(failures)
+
+
+def test_a_bare_mcap_file_is_a_bag_for_every_tool():
+    # daq_node and cocpg fit read a bare .mcap (read_bag); cocpg evaluate asks bag_topics
+    # first, which refused it as "not a rosbag2 folder".
+    mcap = os.path.join(OPENSIM, 'opensim_subject01.mcap')
+    assert gait_io.bag_topics(mcap)[gait_io.JOINT_TOPIC] == 'sensor_msgs/msg/JointState'
+    assert len(gait_io.read_bag(mcap).t) == len(gait_io.read_bag(OPENSIM).t)
+    with pytest.raises(gait_io.GaitDataError, match='no such bag'):
+        gait_io.bag_topics(os.path.join(OPENSIM, 'missing.mcap'))
