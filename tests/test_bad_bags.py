@@ -79,6 +79,9 @@ def make_bad_bag(tmp_path, kind):
         return _write(bag, t, angles=a), 'finite'
     if kind == 'no_messages':
         return _write(bag, []), 'no messages'
+    if kind == 'names_positions':  # 4 names, 3 positions: it was called damaged
+        return _write(bag, t, angles=np.tile([10.0, -10.0, 20.0], (len(t), 1))), (
+            '4 names and 3 positions')
     if kind == 'unfinished':  # what a SIGKILLed recorder leaves: no summary, no metadata
         shutil.copytree(OPENSIM, bag)
         (bag / 'metadata.yaml').unlink()
@@ -89,7 +92,7 @@ def make_bad_bag(tmp_path, kind):
 
 
 KINDS = ['empty_file', 'truncated', 'wrong_type', 'missing_joints', 'stamps_back',
-         'stamps_repeat', 'nan_angle', 'no_messages', 'unfinished']
+         'stamps_repeat', 'nan_angle', 'no_messages', 'unfinished', 'names_positions']
 
 
 @pytest.mark.core
@@ -165,3 +168,14 @@ def test_daq_node_stops_on_each_bad_bag_with_one_line_naming_it(tmp_path):
                 str(bag) not in lines[0] or words not in lines[0]:
             failures.append(f'{k}: status {proc.returncode}, stderr {err!r}')
     assert not failures, '\n'.join(failures)
+
+
+@pytest.mark.core
+def test_a_bare_mcap_file_is_a_bag_for_every_tool():
+    # daq_node and cocpg fit read a bare .mcap (read_bag); cocpg evaluate asks bag_topics
+    # first, which refused it as "not a rosbag2 folder".
+    mcap = os.path.join(OPENSIM, 'opensim_subject01.mcap')
+    assert gait_io.bag_topics(mcap)[gait_io.JOINT_TOPIC] == 'sensor_msgs/msg/JointState'
+    assert len(gait_io.read_bag(mcap).t) == len(gait_io.read_bag(OPENSIM).t)
+    with pytest.raises(gait_io.GaitDataError, match='no such bag'):
+        gait_io.bag_topics(os.path.join(OPENSIM, 'missing.mcap'))
