@@ -32,7 +32,7 @@ from typing import Sequence, Tuple
 import numpy as np
 
 from .cycle import locked_cycle
-from .output_map import KNEE_GAIN, KNEE_HIP_MIX, peak_phase, TWO_PI
+from .output_map import KNEE_GAIN, KNEE_HIP_MIX, peak_phase, series_pair
 from .params import CocpgParams, GAIN_NAMES, OFFSET_NAMES, SPECS
 
 KNOB_NAMES = ('d11', 'd22', 'p1', 'p3') + GAIN_NAMES + OFFSET_NAMES
@@ -321,20 +321,7 @@ def knob_angles(x1: float, x2: float, x3: float, x4: float, table, coefficients,
 def _leg(table, x: float, y: float, hip, knee, w) -> Tuple[float, float]:
     """Return the swings (rho times the series) of one leg's hip and knee."""
     ph, rho = table.phase_rho(x, y)
-    ph = warp(ph, w[0], w[1], w[2])
-    c1, s1 = math.cos(TWO_PI * ph), math.sin(TWO_PI * ph)
-    ck, sk = c1, s1
-    h = k = 0.0
-    nh, nk = len(hip), len(knee)
-    i = 1
-    n = nh if nh > nk else nk
-    while i < n:
-        if i < nh:
-            h += hip[i] * ck + hip[i + 1] * sk
-        if i < nk:
-            k += knee[i] * ck + knee[i + 1] * sk
-        i += 2
-        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+    h, k = series_pair(warp(ph, w[0], w[1], w[2]), hip, knee)
     return rho * h, rho * k
 
 

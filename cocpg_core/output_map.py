@@ -192,9 +192,13 @@ def harmonic_angles(x1: float, x2: float, x3: float, x4: float, table: PolarTabl
     return hip_r, hip_l, knee_r, knee_l
 
 
-def _leg(table: PolarTable, x: float, y: float, hip, knee) -> Tuple[float, float]:
-    """Return (hip, knee) of one leg: the harmonics of its phase computed once for both."""
-    ph, rho = table.phase_rho(x, y)
+def series_pair(ph: float, hip, knee) -> Tuple[float, float]:
+    """
+    Return the harmonic parts (no mean) of a leg's hip and knee series at phase ``ph``.
+
+    The harmonics of the phase are computed once for both joints (by the angle-addition
+    recurrence, one cos and one sin a call).
+    """
     c1, s1 = math.cos(TWO_PI * ph), math.sin(TWO_PI * ph)
     ck, sk = c1, s1
     h = k = 0.0
@@ -208,6 +212,13 @@ def _leg(table: PolarTable, x: float, y: float, hip, knee) -> Tuple[float, float
             k += knee[i] * ck + knee[i + 1] * sk
         i += 2
         ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+    return h, k
+
+
+def _leg(table: PolarTable, x: float, y: float, hip, knee) -> Tuple[float, float]:
+    """Return (hip, knee) of one leg at its oscillator's state ``(x, y)``."""
+    ph, rho = table.phase_rho(x, y)
+    h, k = series_pair(ph, hip, knee)
     return hip[0] + rho * h, knee[0] + rho * k
 
 
