@@ -29,6 +29,7 @@ import math
 from typing import List, Optional, Sequence, Tuple
 
 from .blend import MAP_NAMES, OmegaSteer, Ramps, smootherstep, SourceBlend  # noqa: F401
+from .gait_gate import GaitGate
 from .generator import Generator
 from .limits import (ACCELERATION_RANGE, braking_speed, DEFAULT_LIMITS, JOINTS,  # noqa: F401
                      Limiter, Limits, POSITION_RANGE, VELOCITY_RANGE)
@@ -86,6 +87,9 @@ class Reference:
         self._ramps = Ramps(params, self.output_map, self.dt)
         self.limiter = Limiter(limits, self.dt, [v * DEG for v in self.standing_pose])
         self.enabled = False
+        # The sync's gait gate (cocpg_core/gait_gate.py): inactive, a no-op, until set_gate.
+        self.gate = GaitGate(self.dt)
+        self._gait_deg = None  # the current gait's angles (deg) of the last sample
         if enabled:
             self.set_enabled(True)
 
@@ -243,6 +247,24 @@ class Reference:
         """
         self._ramps.steer(base, debt, omega_min, omega_max, max_rate, max_offset)
 
+    def set_gate(self, walking: bool, swing: Optional[float],
+                 pose_deg: Optional[Sequence[float]], stride_s: Optional[float] = None) -> None:
+        """
+        Let the sync gate the gait's swing (:class:`~cocpg_core.gait_gate.GaitGate`).
+
+        ``walking``: the wearer walks (the gait's swing aims at the wearer's ``swing``, rad,
+        at most the full gait) or rests (the gait fades to the rest pose ``pose_deg``, 4
+        angles in deg; None: the standing pose or the last one given).  ``stride_s``: the
+        stride (s) over which the gait's own swing is measured.
+        """
+        if pose_deg is not None:  # a joint not measured: its standing angle
+            pose_deg = [s if v is None else v for v, s in zip(pose_deg, self.standing_pose)]
+        self.gate.set(walking, swing, pose_deg, stride_s)
+
+    def release_gate(self) -> None:
+        """End the gating: the gait's swing returns to the full gait smoothly."""
+        self.gate.release()
+
     def release_omega(self) -> None:
         """End the steering: omega ramps back to its parameter over ``transition_time``."""
         self._ramps.release(self._transition_ticks, self.params.omega)
@@ -345,6 +367,10 @@ class Reference:
         self._ramps.advance()
         omega = self._ramps.omega
         blend = self._blend
+        gate = self.gate
+        if gate.active:
+            gate.advance(self._gait_deg, self.standing_pose)
+            self._gait_deg = None
         target = [0.0] * 4
         weights = blend.fade.weights() if blend.fade else blend.weights
         for src, w in zip(blend.sources, weights):
@@ -355,6 +381,10 @@ class Reference:
                     return self._hold('the model step failed (integrator fault)')
             if w > 0.0:
                 ang = self._angles_deg(src)
+                if gate.active and isinstance(src, Generator):
+                    if src is self._gait:
+                        self._gait_deg = ang
+                    ang = gate.apply(ang)
                 for j in range(4):
                     target[j] += w * ang[j]
         blend.advance()

@@ -92,7 +92,7 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     n = int(round(duration * rate_hz))
     every = max(int(round(rate_hz / meas_rate_hz)), 1)
     out = {k: np.zeros(n) for k in ('t', 'phase', 'omega', 'state', 'f_hat', 'boost',
-                                    'limit_events')}
+                                    'limit_events', 'gain')}
     out['ref'], out['meas'] = np.zeros((n, 4)), np.zeros((n, 4))
     events: List[Tuple[float, float, float]] = []
     started = False
@@ -106,7 +106,8 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
         out['meas'][i] = true
         out['phase'][i] = ref.phase
         out['omega'][i] = ref.omega
-        out['state'][i] = STATES.index(ps.state)
+        out['state'][i] = STATES.index(ps.report)
+        out['gain'][i] = ref.gate.g
         out['f_hat'][i] = ps.f_hat or math.nan
         out['boost'][i] = ps.boost
         out['limit_events'][i] = ref.limit_events
@@ -132,7 +133,9 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
                     continue
                 past = replay.angles(j / rate_hz)
                 pending = merge(pending, ps.sample(j / rate_hz, float(past[joint]), t,
-                                                   history, float(past[1 - joint])))
+                                                   history, float(past[1 - joint]),
+                                                   (past[2 + joint], past[3 - joint])))
+            gate(ref, ps)
         if started and i % every == 0:
             value, stamp, skip = float(true[joint]), t + clock_shift, False
             for f in faults:
@@ -155,8 +158,12 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
             if i % 50 == 0:  # (the node sets it at each batch of events)
                 ps.map_offset = map_offset(ref, ps.event_phase)
             if not skip:
+                knees = (float(true[2 + joint]), float(true[3 - joint])) if value == value \
+                    else None
                 steer = ps.sample(stamp, value, t + clock_shift, _Shifted(history, clock_shift),
-                                  other)
+                                  other, knees)
+            if i % 20 == 0:  # (the node sets it at each batch of measurements, 50 Hz)
+                gate(ref, ps)
             steer = merge(pending, ps.check(t + clock_shift, ref.omega) or steer)
             pending = None
             if steer is not None:
@@ -174,6 +181,12 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
         store(i, t, pos, true)
     out['events'] = np.array(events).reshape(-1, 3)
     return out
+
+
+def gate(ref: Reference, ps: PhaseSync) -> None:
+    """Hand the sync's view of the wearer to the reference's gait gate (as the node does)."""
+    walking, swing, pose = ps.gate()
+    ref.set_gate(walking, swing, pose, 1.0 / ps.f_hat if ps.f_hat else None)
 
 
 class _Shifted:

@@ -53,18 +53,20 @@ correction), and the detectors start afresh.  Good data re-locks it through the 
 bounded correction, so there is no jump.
 
 The package, one module an idea: :mod:`.config` (the parameters and their validation),
-:mod:`.history` (the generator's phase per sample), :mod:`.events` (the causal hip-event
+:mod:`.history` (the generator's phase per sample), :mod:`.activity` (the wearer's gait
+activity: standing, starting, walking, stopping), :mod:`.events` (the causal hip-event
 detector), :mod:`.steer` (what the sync asks of the reference), :mod:`.tracker` (the
 estimator and its steering law).
 """
 
-from .config import (HISTORY_SECONDS, LEAD_S, LOCK_TOLERANCE, STARTUP_S, STATES, SYNC_SPEC,
-                     SYNC_SPECS, SyncConfig, wrap)
+from .activity import ACTIVITY_STATES, GaitActivity
+from .config import (HISTORY_SECONDS, LEAD_S, LOCK_TOLERANCE, REST_POSES, STARTUP_S, STATES,
+                     SYNC_SPEC, SYNC_SPECS, SyncConfig, wrap)
 from .events import HipEvents, KINDS
 from .history import PhaseHistory
 from .steer import map_offset, merge, Steer, SyncEvent
 from .tracker import PhaseSync
 
-__all__ = ['HISTORY_SECONDS', 'HipEvents', 'KINDS', 'LEAD_S', 'LOCK_TOLERANCE', 'map_offset',
+__all__ = ['ACTIVITY_STATES', 'GaitActivity', 'REST_POSES', 'HISTORY_SECONDS', 'HipEvents', 'KINDS', 'LEAD_S', 'LOCK_TOLERANCE', 'map_offset',
            'merge', 'PhaseHistory', 'PhaseSync', 'STARTUP_S', 'STATES', 'Steer', 'SYNC_SPEC',
            'SYNC_SPECS', 'SyncConfig', 'SyncEvent', 'wrap']

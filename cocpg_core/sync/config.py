@@ -13,7 +13,10 @@ LEAD_S = 0.5     # s: an event may be this much newer than the generator's last 
 STARTUP_S = 3.0  # s: the first sample after enabling may take this long (DDS discovery of
 #                 two processes started together)
 HISTORY_SECONDS = 4.0  # generator phase kept for looking up phase_gen(t_k)
-STATES = ('off', 'acquiring', 'tracking', 'locked', 'free')
+# ~/sync's state (its index is published): the tracker's while the wearer walks, the
+# wearer's activity (cocpg_core/sync/activity.py) while not.
+STATES = ('off', 'acquiring', 'tracking', 'locked', 'free', 'standing', 'starting', 'stopping')
+REST_POSES = ('measured', 'standing')  # sync.rest_pose
 
 # The sync parameters (the node declares them as ``sync.<name>``, docs/NODE.md).
 SYNC_SPECS: Tuple[ParamSpec, ...] = (
@@ -56,6 +59,18 @@ SYNC_SPECS: Tuple[ParamSpec, ...] = (
               'until the first lock (after enabling or a fault): a phase error larger than '
               "this is taken out at once, by cross-fading the gait to the wearer's phase over "
               'transition_time (0.5: never; the error is then waited out, acquire_slowdown)'),
+    ParamSpec('free_run_s', 0.5, 0.0, 10.0, 's',
+              'a loss of measurement (dropout, NaN, frozen value) while the wearer walks runs '
+              'free this long after the last valid measurement, then the reference comes to '
+              'rest as on a stop (0.5: the fade then ends within 1 s of the last measurement, '
+              'as after a stop)'),
+    ParamSpec('start_band', 10.0, 3.0, 40.0, 'deg',
+              "a start: the hips' difference leaves its resting level by more than this on "
+              'one side, then on the other (larger than sway and weight shifts, smaller than '
+              "a first step's swing)"),
+    ParamSpec('rest_range', 4.0, 1.0, 20.0, 'deg',
+              'a stop: both hips and their difference move less than this within 0.4 s '
+              '(larger than sway and noise, smaller than a walking hip moves in 0.4 s)'),
 )
 SYNC_SPEC = {s.name: s for s in SYNC_SPECS}
 
@@ -82,7 +97,11 @@ class SyncConfig:
     event_gate: float = SYNC_SPEC['event_gate'].default
     rephase_above: float = SYNC_SPEC['rephase_above'].default
     backlog: float = SYNC_SPEC['backlog'].default
+    free_run_s: float = SYNC_SPEC['free_run_s'].default
+    start_band: float = SYNC_SPEC['start_band'].default
+    rest_range: float = SYNC_SPEC['rest_range'].default
     both_hips: bool = True  # events from both hips (else the driving hip only)
+    rest_pose: str = 'measured'  # at rest: the wearer's measured pose or standing_pose
 
     def __post_init__(self):
         for f in fields(self):
@@ -90,6 +109,11 @@ class SyncConfig:
             if f.name == 'both_hips':
                 if not isinstance(v, bool):
                     raise ValueError(f'sync.both_hips = {v!r} is invalid: allowed true or false')
+                continue
+            if f.name == 'rest_pose':
+                if v not in REST_POSES:
+                    raise ValueError(f'sync.rest_pose = {v!r} is invalid: allowed '
+                                     + ' or '.join(REST_POSES))
                 continue
             spec = SYNC_SPEC[f.name]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (

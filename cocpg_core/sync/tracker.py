@@ -4,6 +4,7 @@ from collections import deque
 import math
 from typing import Deque, Dict, List, Optional, Tuple
 
+from .activity import GaitActivity
 from .config import LEAD_S, LOCK_TOLERANCE, STARTUP_S, SyncConfig, wrap
 from .events import HipEvents
 from .history import PhaseHistory
@@ -25,6 +26,7 @@ BOOST_MAX = 8.0
 BOOST_GAIN = 0.25
 BOOST_STRIDES = 3.0
 REJECTS_TO_RESTART = 4   # outlier events in a row after which the tracker starts afresh
+START_LEAD_S = 0.4       # s: a start's first swing began at most this before it is seen
 
 
 class PhaseSync:
@@ -62,6 +64,11 @@ class PhaseSync:
         self._last_value: Optional[float] = None
         self._same_since: Optional[float] = None
         self._got_sample = False
+        # The wearer's activity: events steer only while the wearer starts or walks.
+        self.activity = GaitActivity(config.start_band, config.rest_range)
+        self.lost_reason = ''  # why the reference rests after a loss of measurement
+        self._walk_from = -math.inf  # s: events before this are of the stand before a start
+        self._start_acq = False  # this acquisition began with a start from rest
         self._reset_estimates()
 
     # -- configuration -------------------------------------------------------------------
@@ -74,6 +81,8 @@ class PhaseSync:
                               HipEvents(math.radians(config.hysteresis)))
             self._reset_estimates()
         self.config = config
+        self.activity.start_band = math.radians(config.start_band)
+        self.activity.rest_range = math.radians(config.rest_range)
         if self.f_hat is not None:
             self.f_hat = min(max(self.f_hat, config.omega_min), config.omega_max)
 
@@ -85,6 +94,10 @@ class PhaseSync:
         self._last_stamp = self._last_good_rx = None
         self._got_sample = False
         self.last_event, self.phase_error = None, None  # (of an earlier enable)
+        self.activity.reset()
+        self.lost_reason = ''
+        self._walk_from = -math.inf
+        self._start_acq = False
 
     def stop(self) -> None:
         """Stop: the node hands omega back to its parameter."""
@@ -158,8 +171,58 @@ class PhaseSync:
 
     # -- measurements --------------------------------------------------------------------
 
+    @property
+    def report(self) -> str:
+        """Return the state ``~/sync`` reports: the tracker's while the wearer walks."""
+        if self.state in ('off', 'free') or self.activity.walking:
+            return self.state
+        return self.activity.state
+
+    def gate(self) -> Tuple[bool, Optional[float], Optional[Tuple[float, ...]]]:
+        """
+        Return what the reference's gait gate needs: ``(walking, swing rad, rest pose)``.
+
+        The rest pose (deg, in joint order: right hip, left hip, right knee, left knee; a
+        knee not measured None) is None with ``rest_pose: standing`` or before one is known.
+        """
+        act = self.activity
+        walking = act.walking and self.state != 'off'
+        pose = act.rest_pose() if self.config.rest_pose == 'measured' else None
+        if pose is not None:
+            pose = tuple(None if v is None else math.degrees(v) for v in pose)
+            if self.event_phase >= 0.25:  # the driving joint is the left one
+                pose = (pose[1], pose[0], pose[3], pose[2])
+        return walking, act.swing(), pose
+
+    def _free_run(self, now: float) -> None:
+        """After ``free_run_s`` without a valid measurement while walking: rest (WARN)."""
+        rx = self._last_good_rx
+        if rx is None or now - rx <= self.config.free_run_s:
+            return
+        if self.activity.lost(now) is not None:
+            self.activity.state = 'standing'
+            self.lost_reason = (f'no valid measurement for {now - rx:.2f} s while walking '
+                                f'(sync.free_run_s {self.config.free_run_s:g} s): the '
+                                'reference rests until the wearer walks again')
+
+    def _activity(self, stamp: float, value: float, other: Optional[float], knees) -> None:
+        """Feed the activity; a start begins a new acquisition (the events seen kept)."""
+        h1 = other if other is not None and math.isfinite(other) else 0.0
+        if self.activity.feed(stamp, value, h1, knees) == 'starting':
+            self.lost_reason = ''
+            self._walk_from = stamp - START_LEAD_S
+            self._offsets = {}  # as on enabling: the first strides of a walk are its own
+            self._reset_estimates()
+            # The first steps of a walk are short and growing: no period guessed from them,
+            # no re-phase before a stride's period is measured.
+            self._start_acq = True
+            if self.state != 'off':
+                self.state, self.reason = 'acquiring', ''
+
     def check(self, now: float, omega_now: Optional[float] = None) -> Optional[Steer]:
         """Detect a dropout at receive time ``now`` (s): no valid sample for ``timeout``."""
+        if self.state != 'off':
+            self._free_run(now)
         if self.state in ('off', 'free') or self._last_good_rx is None:
             if self.state == 'acquiring' and self._last_good_rx is None:
                 self._last_good_rx = now  # waiting for the first sample counts from here
@@ -174,16 +237,18 @@ class PhaseSync:
         return None
 
     def sample(self, stamp: float, value: float, now: float, history: PhaseHistory,
-               other: Optional[float] = None) -> Optional[Steer]:
+               other: Optional[float] = None, knees=None) -> Optional[Steer]:
         """Take one measurement: ``stamp`` (s), driving hip ``value`` and ``other`` (rad)."""
         latest = history.latest()
-        steer, events = self.measure(stamp, value, now, latest[2] if latest else None, other)
+        steer, events = self.measure(stamp, value, now, latest[2] if latest else None, other,
+                                     knees)
         for ev in events:
             steer = merge(steer, self.event(ev, history))
         return steer
 
     def measure(self, stamp: float, value: float, now: float,
-                omega_now: Optional[float] = None, other: Optional[float] = None
+                omega_now: Optional[float] = None, other: Optional[float] = None,
+                knees: Optional[Tuple[float, float]] = None
                 ) -> Tuple[Optional[Steer], List[Tuple[float, Tuple[int, str]]]]:
         """
         Check one measurement and feed the detectors; return ``(steer, events)``.
@@ -196,6 +261,7 @@ class PhaseSync:
             return None, []
         c = self.config
         if not (math.isfinite(value) and math.isfinite(stamp)):
+            self._free_run(now)
             self.counters['invalid_samples'] += 1
             if self._last_good_rx is not None and now - self._last_good_rx > c.timeout:
                 return self._fault(f'measurements not finite for more than {c.timeout:g} s',
@@ -217,6 +283,7 @@ class PhaseSync:
                                         f'{stamp - self._same_since:.2f} s', omega_now)
                     self._last_value, self._same_since = value, stamp - c.timeout
                     return steer, []
+                self._free_run(now)
                 return None, []
         else:
             self._last_value, self._same_since = value, stamp
@@ -238,9 +305,15 @@ class PhaseSync:
                                 omega_now)
         self._last_good_rx = now
         self._got_sample = True
+        self._activity(stamp, value, other, knees)
         events = [(t, (0, k)) for t, k in self.detectors[0].feed(stamp, value)]
         if c.both_hips and other is not None and math.isfinite(other):
             events += [(t, (1, k)) for t, k in self.detectors[1].feed(stamp, other)]
+        if self.activity.state not in ('starting', 'walking'):
+            events = []  # the wearer rests: sway and weight shifts steer nothing
+        elif events and events[0][0] < self._walk_from:
+            # (An extreme is known late: one of the stand before the start is no event.)
+            events = [e for e in events if e[0] >= self._walk_from]
         return steer, events
 
     # -- estimation ----------------------------------------------------------------------
@@ -294,7 +367,7 @@ class PhaseSync:
         period = None
         if prev is not None:
             period = t - prev
-        elif not self._periods and key[1] == 'top':
+        elif not self._periods and key[1] == 'top' and not self._start_acq:
             other = self._last_of.get((1 - key[0], key[1]))
             if other is not None and 0.5 / c.omega_max < t - other < 0.5 / c.omega_min:
                 period = 2.0 * (t - other)  # a first guess: asymmetric legs bias it
@@ -330,6 +403,7 @@ class PhaseSync:
         self.f_hat = min(max(f, c.omega_min), c.omega_max)
         for d in self.detectors:
             d.set_cadence(self.f_hat)
+        self.activity.set_cadence(self.f_hat)
 
     def event(self, ev: Tuple[float, Tuple[int, str]], history: PhaseHistory
               ) -> Optional[Steer]:
@@ -479,7 +553,7 @@ class PhaseSync:
         re-phase may be made on a guessed cadence (the generator's omega, before any period
         was measured), and one more once the cadence is measured.
         """
-        if not self._anchored:
+        if not self._anchored or (self._start_acq and self.f_med is None):
             return False
         return not self._rephased or (self._rephased_on_guess and self.f_med is not None)
 
