@@ -115,6 +115,10 @@ def _sync_rows():
     yield NodeParam('sync.both_hips', 'bool', True,
                     'take gait events from both hips (16 per stride), not from sync.joint alone '
                     '(8)', group='sync')
+    yield NodeParam('sync.rest_pose', 'string', 'measured',
+                    "where the reference rests while the wearer stands: 'measured' (the "
+                    "wearer's measured pose, low-passed) or 'standing' (standing_pose)",
+                    group='sync')
     for s in SYNC_SPECS:
         yield NodeParam('sync.' + s.name, 'double', s.default, s.description, s.unit, s.low,
                         s.high, group='sync')

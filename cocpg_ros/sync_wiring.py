@@ -70,6 +70,7 @@ class SyncWiring:
     def config_from(value: Callable, joint_names: List[str]) -> dict:
         """Validate the sync parameters (``value(name)`` gives each); raise ValueError."""
         cfg = SyncConfig(both_hips=bool(value(PREFIX + 'both_hips')),
+                         rest_pose=value(PREFIX + 'rest_pose'),
                          **{s.name: float(value(PREFIX + s.name)) for s in SYNC_SPECS})
         joint = value(PREFIX + 'joint')
         if joint not in joint_names[:2]:
@@ -133,6 +134,7 @@ class SyncWiring:
                 self._unlisten()
             self.ps.stop()
             self._commands.post(self._ref.release_omega)
+            self._commands.post(self._ref.release_gate)
             self.node.get_logger().info('sync off: omega returns to its parameter')
         elif not self.enabled and bool(backlog) != (self._sub is not None):
             if backlog:
@@ -204,21 +206,22 @@ class SyncWiring:
         return self.node.get_clock().now().nanoseconds * 1e-9
 
     def _values(self, raw: bytes):
-        """Return (stamp, driving hip, other hip or None) of a serialized measurement."""
+        """Return (stamp, driving hip, other hip or None, knees or None) of a measurement."""
         stamp, names, pos = JointStateReader.read(raw)
         idx = self._index
         if idx is None or idx[0] != names:
-            hips = self.node.joint_names_param()[:2]
-            other = hips[1] if self.joint == hips[0] else hips[0]
+            joints = self.node.joint_names_param()
+            right = self.joint == joints[0]
+            order = (self.joint, joints[1] if right else joints[0],
+                     joints[2] if right else joints[3], joints[3] if right else joints[2])
             listed = JointStateReader.read(raw, decode_names=True)[1]
-            idx = self._index = (names, listed.index(self.joint) if self.joint in listed
-                                 else None, listed.index(other) if other in listed else None)
-        if idx[1] is None or idx[1] >= len(pos):
-            return stamp, math.nan, None  # the joint is missing: an invalid sample
-        value = pos[idx[1]]
-        if idx[2] is None or idx[2] >= len(pos):
-            return stamp, value, None
-        return stamp, value, pos[idx[2]]
+            idx = self._index = (names,) + tuple(listed.index(j) if j in listed else None
+                                                 for j in order)
+        got = [pos[i] if i is not None and i < len(pos) else None for i in idx[1:]]
+        if got[0] is None:
+            return stamp, math.nan, None, None  # the joint is missing: an invalid sample
+        knees = None if got[2] is None or got[3] is None else (got[2], got[3])
+        return stamp, got[0], got[1], knees
 
     def _take_measurements(self) -> None:
         """Take every measurement that arrived since the last call (the poll timer)."""
@@ -237,22 +240,32 @@ class SyncWiring:
         while True:
             got = take(JointState, True)
             if got is None:
-                return
+                break
             try:
-                stamp, value, other = self._values(got[0])
+                stamp, value, other, knees = self._values(got[0])
             except ValueError as e:
                 self._malformed += 1
                 if self._malformed <= 3:
                     self.node.get_logger().warning(f'sync: a measurement on '
                                                    f'{sub.topic_name} could not be read: {e}')
-                stamp, value, other = math.nan, math.nan, None
+                stamp, value, other, knees = math.nan, math.nan, None, None
             if drop is not None and stamp < drop:
                 continue  # kept while the sync was off, older than sync.backlog
-            self._on_measurement(stamp, value, other, now)
+            self._on_measurement(stamp, value, other, now, knees)
+        self._gate()
 
-    def _on_measurement(self, stamp: float, value: float, other, now: float) -> None:
+    def _gate(self) -> None:
+        """Hand the wearer's activity to the reference's gait gate (the sample thread)."""
         ps = self.ps
-        steer, events = ps.measure(stamp, value, now, self._ref.omega, other)
+        ps.check_free_run(self._now())
+        walking, swing, pose = ps.gate()
+        self._commands.post(self._ref.set_gate, walking, swing, pose,
+                            1.0 / ps.f_hat if ps.f_hat else None)
+
+    def _on_measurement(self, stamp: float, value: float, other, now: float,
+                        knees=None) -> None:
+        ps = self.ps
+        steer, events = ps.measure(stamp, value, now, self._ref.omega, other, knees)
         if steer is None and not events:
             return
         self._take_history()
@@ -291,7 +304,7 @@ class SyncWiring:
             self._steer(steer)
         # Logged once a fault (its reason), not again as the omega in its text moves.
         warning = self.warning()
-        key = self.ps.reason if warning else ''
+        key = (self.ps.reason + self.ps.lost_reason) if warning else ''
         if warning and key != self._warned:
             self.node.get_logger().warning(warning)
         self._warned = key
@@ -304,19 +317,25 @@ class SyncWiring:
         ev = ps.last_event
         self._msg.data = [float(self._ref.omega), float(ps.f_hat or -1.0),
                           float(ps.phase_error or 0.0), float(ev.time if ev else 0.0),
-                          float(STATES.index(ps.state))]
+                          float(STATES.index(ps.report))]
         self._pub.publish(self._msg)
 
     def warning(self) -> str:
         """Return the sync's warning for the diagnostics ('' when none)."""
         if self.enabled and self.ps.state == 'free':
+            if self.ps.lost_reason:
+                return f'sync at rest: {self.ps.lost_reason}'
             return f'sync running free at {self._ref.omega:.3f} Hz: {self.ps.reason}'
         return ''
 
     def diagnostics(self) -> Dict[str, str]:
         """Return the sync's diagnostics key/values."""
         ps = self.ps
-        out = {'sync_enabled': str(self.enabled), 'sync_state': ps.state,
+        out = {'sync_enabled': str(self.enabled), 'sync_state': ps.report,
+               'sync_activity': ps.activity.state,
+               'sync_gait_gain': f'{self._ref.gate.g:.3f}' if self._ref.gate.active else '-',
+               'sync_rest_pose': ps.config.rest_pose, 'sync_starts': str(ps.activity.starts),
+               'sync_stops': str(ps.activity.stops),
                'sync_joint': self.joint, 'sync_both_hips': str(ps.config.both_hips),
                'sync_frequency_estimate_hz': f'{ps.f_hat:.4f}' if ps.f_hat else '-',
                'sync_phase_error': f'{ps.phase_error:+.4f}' if ps.phase_error is not None

@@ -61,6 +61,10 @@ cocpg:
     sync.event_gate: 0.15          # strides: an event farther from the phase estimate is an outlier
     sync.rephase_above: 0.1        # strides: until the first lock, a larger error is cross-faded out at once
     sync.backlog: 3.0              # s of measurements kept while off, that enabling starts from (0: none)
+    sync.rest_pose: measured       # while the wearer stands: rest at the measured pose, or standing
+    sync.free_run_s: 0.5           # s: a loss of measurement while walking runs free this long, then rests
+    sync.start_band: 10.0          # deg: a start: the hips' difference beyond this, one side then the other
+    sync.rest_range: 4.0           # deg: a stop: the hips move less than this within 0.4 s
 
     # Output map (docs/MODEL.md, "The harmonic output map"; docs/NODE.md).  harmonic: each
     # joint a Fourier series [c0, a1, b1, ..., aK, bK] (deg) of its leg oscillator's phase,

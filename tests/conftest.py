@@ -44,7 +44,7 @@ def copy_package(workspace) -> None:
 PROCESS_MODULES = frozenset({
     'test_bad_bags', 'test_bags', 'test_cli', 'test_colcon', 'test_daq_node', 'test_demo',
     'test_evaluate_cli', 'test_hardening_params', 'test_hardening_services', 'test_long_run',
-    'test_node', 'test_node_simtime', 'test_node_startup', 'test_node_sync',
+    'test_node', 'test_node_rest', 'test_node_simtime', 'test_node_startup', 'test_node_sync',
     'test_process_faults', 'test_recorder',
 })
 # Modules that run a real-time loop or a node in the test's own process: timed like the

@@ -18,7 +18,9 @@ from ..locking import hip_peaks, phase_errors, strides_to_lock
 
 RATE = 1000.0  # Hz: the spliced recordings' rate (the replay interpolates, noise per sample)
 MOVE_S = 0.5   # s: the window of "the reference's movement"
-REST_DEG = 1.0  # deg: the reference moving less than this within MOVE_S is at rest
+# deg: the reference moving less than this within MOVE_S is at rest (it follows the wearer's
+# sway and weight shifts, low-passed, by about a degree within MOVE_S)
+REST_DEG = 2.0
 
 
 def _smooth(x):

@@ -194,6 +194,11 @@ class PhaseSync:
                 pose = (pose[1], pose[0], pose[3], pose[2])
         return walking, act.swing(), pose
 
+    def check_free_run(self, now: float) -> None:
+        """Rest after ``free_run_s`` without a valid measurement while walking (receive time)."""
+        if self.state != 'off':
+            self._free_run(now)
+
     def _free_run(self, now: float) -> None:
         """After ``free_run_s`` without a valid measurement while walking: rest (WARN)."""
         rx = self._last_good_rx
