@@ -26,6 +26,8 @@ the sync never sees them):
 - limit events of the reference in steady walking (the node's ``limit_events``);
 - RMS reference - measured (deg, all four joints) in steady walking.
 
+``--rest`` measures the rest, stops and starts instead (benchmarks/bench_rest.py, its own
+flags; ``--rest --bag FOLDER``: a user's recording with stops, replayed once with the loop off).
 ``--offline`` runs the same through cocpg_core/sim (no ROS, deterministic);
 ``--code DIR`` runs the nodes (or, offline, the simulator) from another checkout, to compare
 with an earlier sync; ``--heldout N`` (offline) adds the first N boys of
@@ -443,6 +445,11 @@ def heldout(n, duration, output_map='harmonic'):
 
 def main():
     """Run the conditions; print the table."""
+    if '--rest' in sys.argv[1:]:
+        # The rest, stops and starts (benchmarks/bench_rest.py; --bag: a recording with
+        # stops, replayed once, loop off).
+        import bench_rest
+        return bench_rest.main([a for a in sys.argv[1:] if a != '--rest'])
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[1])
     ap.add_argument('--bag', default=DEFAULT_BAG, help='rosbag2 folder with both hips and '
                     'knees and heel contacts (default: the shipped GaitPrint walk)')

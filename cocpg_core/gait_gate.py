@@ -43,8 +43,8 @@ class GaitGate:
         self._block_t = 0.0
         self.stride_s = 1.0
 
-    def set(self, walking: bool, swing: Optional[float], pose_deg: Optional[Sequence[float]],
-            stride_s: Optional[float] = None) -> None:
+    def update(self, walking: bool, swing: Optional[float],
+               pose_deg: Optional[Sequence[float]], stride_s: Optional[float] = None) -> None:
         """
         Take the sync's view: ``walking``, the wearer's hip ``swing`` (rad) and rest pose.
 
@@ -65,7 +65,7 @@ class GaitGate:
             self.stride_s = min(max(float(stride_s), 0.5), 3.0)
 
     def release(self) -> None:
-        """The sync goes off: back to the full gait, then inactive."""
+        """Go back to the full gait (the sync goes off), then inactive."""
         if self.active:
             self._releasing = True
 

@@ -259,7 +259,7 @@ class Reference:
         """
         if pose_deg is not None:  # a joint not measured: its standing angle
             pose_deg = [s if v is None else v for v, s in zip(pose_deg, self.standing_pose)]
-        self.gate.set(walking, swing, pose_deg, stride_s)
+        self.gate.update(walking, swing, pose_deg, stride_s)
 
     def release_gate(self) -> None:
         """End the gating: the gait's swing returns to the full gait smoothly."""

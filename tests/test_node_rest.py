@@ -1,4 +1,4 @@
-"""Real nodes: daq_node replays a walk with stands spliced in, cocpg_node with the sync on rests."""
+"""Real nodes: daq_node replays a walk with stands spliced in; cocpg_node (sync on) rests."""
 
 import os
 import time
@@ -32,7 +32,7 @@ def _status(msg):
 
 @pytest.fixture(scope='module')
 def run(tmp_path_factory):
-    """The replay once through (loop off), everything recorded; the sync on from the start."""
+    """Replay once through (loop off), record everything; the sync on from the start."""
     rec = read_bag(GAITPRINT)
     stride = 1.0 / stride_frequency(rec.t, rec.contacts)
     t, angles, rests, _ = stand_walk(rec.t, rec.angles, PLAN, stride, noise=0.0)

@@ -184,7 +184,7 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
 
 
 def gate(ref: Reference, ps: PhaseSync) -> None:
-    """Hand the sync's view of the wearer to the reference's gait gate (as the node does)."""
+    """Give the sync's view of the wearer to the reference's gait gate, as the node does."""
     walking, swing, pose = ps.gate()
     ref.set_gate(walking, swing, pose, 1.0 / ps.f_hat if ps.f_hat else None)
 

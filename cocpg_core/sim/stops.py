@@ -30,9 +30,11 @@ def _smooth(x):
 def sway(t, seed: int = 0, amp_deg: float = 1.5, shifts_deg: float = 3.0,
          shift_every_s: float = 15.0) -> np.ndarray:
     """
-    Return (n, 4) deg: postural sway (both hips and knees together) and weight shifts.
+    Return postural sway and weight shifts, (n, 4) deg.
 
-    Sway: two sines (0.1-0.4 Hz and 0.4-0.8 Hz, random phases) of ``amp_deg`` and half of
+    Sway (both hips and knees together) and weight shifts.
+
+    two sines (0.1-0.4 Hz and 0.4-0.8 Hz, random phases) of ``amp_deg`` and half of
     it; weight shifts: every about ``shift_every_s`` s, over 1 s, one hip and knee move by up
     to ``shifts_deg`` and the other hip by a third of it the other way (seeded).
     """
@@ -84,9 +86,11 @@ def standing(duration: float, pose_deg: Sequence[float], seed: int = 0, noise: f
 def turns(t, angles_deg, at: Sequence[float], stride_s: float, strides: float = 3.0,
           scale: Tuple[float, float] = (0.55, 0.8)) -> np.ndarray:
     """
-    Return the angles with a turn at each of ``at`` (s): ``strides`` strides of shortened,
-    asymmetric hip swings (right hip's swing about its mean times ``scale[0]``, left's times
-    ``scale[1]``, the knees' times the mean of the two), faded in and out over half a stride.
+    Return the angles with a turn at each of ``at`` (s).
+
+    A turn: ``strides`` strides of shortened, asymmetric hip swings (the right hip's swing
+    about its mean times ``scale[0]``, the left's times ``scale[1]``, the knees' times the
+    mean of the two), faded in and out over half a stride.
     """
     a = np.array(angles_deg, float)
     t = np.asarray(t, float)

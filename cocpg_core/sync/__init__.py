@@ -67,6 +67,7 @@ from .history import PhaseHistory
 from .steer import map_offset, merge, Steer, SyncEvent
 from .tracker import PhaseSync
 
-__all__ = ['ACTIVITY_STATES', 'GaitActivity', 'REST_POSES', 'HISTORY_SECONDS', 'HipEvents', 'KINDS', 'LEAD_S', 'LOCK_TOLERANCE', 'map_offset',
-           'merge', 'PhaseHistory', 'PhaseSync', 'STARTUP_S', 'STATES', 'Steer', 'SYNC_SPEC',
-           'SYNC_SPECS', 'SyncConfig', 'SyncEvent', 'wrap']
+__all__ = ['ACTIVITY_STATES', 'GaitActivity', 'HISTORY_SECONDS', 'HipEvents', 'KINDS', 'LEAD_S',
+           'LOCK_TOLERANCE', 'map_offset', 'merge', 'REST_POSES', 'PhaseHistory', 'PhaseSync',
+           'STARTUP_S', 'STATES', 'Steer', 'SYNC_SPEC', 'SYNC_SPECS', 'SyncConfig', 'SyncEvent',
+           'wrap']

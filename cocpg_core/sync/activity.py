@@ -34,6 +34,7 @@ START_WINDOW_S = 1.5    # s: the other leg must swing through within this after 
 STOP_S = 0.6            # s: the fade to rest after a stop is declared
 REST_TAU_S = 1.0        # s: low-pass of the resting level of d and of the rest pose
 STRIDE_DEFAULT_S = 1.2  # s: the window of the wearer's swing before a cadence is known
+REST_SEEN_S = 1.0       # s: a start after this much rest seen is a start from rest
 GAP_S = 0.05            # s: samples farther apart are a gap (the filters start afresh)
 DEG = math.pi / 180.0
 
@@ -71,6 +72,8 @@ class GaitActivity:
         self._d_rest: Optional[float] = None
         self._pose: Optional[List[Optional[float]]] = None
         self._side = 0
+        self._rest_t0: Optional[float] = None  # stamp from which the wearer was seen resting
+        self.from_rest = False  # the last start came after at least REST_SEEN_S of rest
         self.starts = 0  # starts (standing -> walking) seen
         self.stops = 0   # stops (walking -> stopping) seen
 
@@ -98,6 +101,18 @@ class GaitActivity:
         """Return the rest pose (rad: driving hip, other hip, knees or None), or None."""
         return None if self._pose is None else tuple(self._pose)
 
+    def rest_pose_deg(self, left: bool = False) -> Optional[Tuple[Optional[float], ...]]:
+        """
+        Return the rest pose in joint order (deg), or None.
+
+        Right hip, left hip, right knee, left knee; a knee not measured None.  ``left``: the
+        driving hip is the left one.
+        """
+        if self._pose is None:
+            return None
+        p = [None if v is None else math.degrees(v) for v in self._pose]
+        return (p[1], p[0], p[3], p[2]) if left else tuple(p)
+
     # -- samples -----------------------------------------------------------------------
 
     def feed(self, t: float, h0: float, h1: float,
@@ -124,9 +139,11 @@ class GaitActivity:
         return got
 
     def lost(self, t: float) -> Optional[str]:
-        """The measurements are lost while walking: stop as on a rest (at the last pose)."""
+        """Stop as on a rest (at the last pose): the measurements are lost while walking."""
         if self.state in ('walking', 'starting'):
-            return self._to('stopping', t)
+            got = self._to('stopping', t)
+            self._rest_t0 = None  # a rest not seen: counted from the next measurement
+            return got
         return None
 
     def _restart_filters(self) -> None:
@@ -138,6 +155,10 @@ class GaitActivity:
         self._block = None
 
     def _to(self, state: str, t: float) -> str:
+        if state == 'starting':
+            self.from_rest = self._rest_t0 is not None and t - self._rest_t0 >= REST_SEEN_S
+        elif state in ('standing', 'stopping') and self.state not in ('standing', 'stopping'):
+            self._rest_t0 = t
         if state == 'walking':
             self.starts += 1
         elif state == 'stopping':
@@ -204,6 +225,8 @@ class GaitActivity:
     def _step(self, t: float, d: float) -> Optional[str]:
         s = self.state
         if s in ('standing', 'stopping'):
+            if self._rest_t0 is None:
+                self._rest_t0 = t
             self._follow_pose(d)
             if s == 'stopping' and t - self.since >= STOP_S:
                 return self._to('standing', t)

@@ -128,6 +128,7 @@ class PhaseSync:
         self._rephased = False  # a re-phase in this acquisition
         self._rephased_on_guess = False  # ... made before any period was measured
         self._anchored = False  # a hip maximum seen in this acquisition
+        self._locked_once = False  # locked in this acquisition
 
     def _restart_detection(self) -> None:
         for d in self.detectors:
@@ -186,23 +187,18 @@ class PhaseSync:
         knee not measured None) is None with ``rest_pose: standing`` or before one is known.
         """
         act = self.activity
-        walking = act.walking and self.state != 'off'
-        pose = act.rest_pose() if self.config.rest_pose == 'measured' else None
-        if pose is not None:
-            pose = tuple(None if v is None else math.degrees(v) for v in pose)
-            if self.event_phase >= 0.25:  # the driving joint is the left one
-                pose = (pose[1], pose[0], pose[3], pose[2])
+        # After a start from rest the swing grows once the gait runs at the wearer's phase
+        # (locked in this acquisition), so that it blends into the gait where the wearer is.
+        walking = act.walking and self.state != 'off' and (
+            self._locked_once or not self._start_acq)
+        pose = (act.rest_pose_deg(left=self.event_phase >= 0.25)
+                if self.config.rest_pose == 'measured' else None)
         return walking, act.swing(), pose
 
     def check_free_run(self, now: float) -> None:
-        """Rest after ``free_run_s`` without a valid measurement while walking (receive time)."""
-        if self.state != 'off':
-            self._free_run(now)
-
-    def _free_run(self, now: float) -> None:
         """After ``free_run_s`` without a valid measurement while walking: rest (WARN)."""
         rx = self._last_good_rx
-        if rx is None or now - rx <= self.config.free_run_s:
+        if self.state == 'off' or rx is None or now - rx <= self.config.free_run_s:
             return
         if self.activity.lost(now) is not None:
             self.activity.state = 'standing'
@@ -213,21 +209,23 @@ class PhaseSync:
     def _activity(self, stamp: float, value: float, other: Optional[float], knees) -> None:
         """Feed the activity; a start begins a new acquisition (the events seen kept)."""
         h1 = other if other is not None and math.isfinite(other) else 0.0
-        if self.activity.feed(stamp, value, h1, knees) == 'starting':
-            self.lost_reason = ''
-            self._walk_from = stamp - START_LEAD_S
-            self._offsets = {}  # as on enabling: the first strides of a walk are its own
-            self._reset_estimates()
-            # The first steps of a walk are short and growing: no period guessed from them,
-            # no re-phase before a stride's period is measured.
-            self._start_acq = True
-            if self.state != 'off':
-                self.state, self.reason = 'acquiring', ''
+        if self.activity.feed(stamp, value, h1, knees) != 'starting':
+            return
+        self.lost_reason = ''
+        self._walk_from = stamp - START_LEAD_S
+        if not self.activity.from_rest:
+            return  # walking on (after enabling, or a loss): the tracker goes on as it was
+        self._offsets = {}  # as on enabling: the first strides of a walk are its own
+        self._reset_estimates()
+        # The first steps of a walk from rest are short and growing: no period is guessed
+        # from them (the cadence of the last walk, or omega, until one is measured).
+        self._start_acq = True
+        if self.state != 'off':
+            self.state, self.reason = 'acquiring', ''
 
     def check(self, now: float, omega_now: Optional[float] = None) -> Optional[Steer]:
         """Detect a dropout at receive time ``now`` (s): no valid sample for ``timeout``."""
-        if self.state != 'off':
-            self._free_run(now)
+        self.check_free_run(now)
         if self.state in ('off', 'free') or self._last_good_rx is None:
             if self.state == 'acquiring' and self._last_good_rx is None:
                 self._last_good_rx = now  # waiting for the first sample counts from here
@@ -266,7 +264,7 @@ class PhaseSync:
             return None, []
         c = self.config
         if not (math.isfinite(value) and math.isfinite(stamp)):
-            self._free_run(now)
+            self.check_free_run(now)
             self.counters['invalid_samples'] += 1
             if self._last_good_rx is not None and now - self._last_good_rx > c.timeout:
                 return self._fault(f'measurements not finite for more than {c.timeout:g} s',
@@ -288,7 +286,7 @@ class PhaseSync:
                                         f'{stamp - self._same_since:.2f} s', omega_now)
                     self._last_value, self._same_since = value, stamp - c.timeout
                     return steer, []
-                self._free_run(now)
+                self.check_free_run(now)
                 return None, []
         else:
             self._last_value, self._same_since = value, stamp
@@ -534,7 +532,7 @@ class PhaseSync:
     def _update_lock(self, e_k: float) -> None:
         """Set the lock state from the phase error at an event ``e_k`` (strides), hysteretic."""
         if abs(e_k) <= self.lock_tolerance:
-            self._locked = True
+            self._locked = self._locked_once = True
             # Acquired (gentle correction from now on) once well inside the tolerance with a
             # measured cadence (not on a guessed one: its next events would drift off).
             self._acquired = self._acquired or (abs(e_k) <= 0.5 * self.lock_tolerance
@@ -558,7 +556,7 @@ class PhaseSync:
         re-phase may be made on a guessed cadence (the generator's omega, before any period
         was measured), and one more once the cadence is measured.
         """
-        if not self._anchored or (self._start_acq and self.f_med is None):
+        if not self._anchored:
             return False
         return not self._rephased or (self._rephased_on_guess and self.f_med is not None)
 
