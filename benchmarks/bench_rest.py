@@ -47,7 +47,7 @@ def say(msg):
     print(f'[bench_rest] {msg}', file=sys.stderr, flush=True)
 
 
-def walks(which):
+def walks(which, fda=20):
     """Return ``[(name, t, angles deg, stride s, held out)]`` of the walks asked for."""
     out = []
     if 'gaitprint' in which:
@@ -58,7 +58,7 @@ def walks(which):
     if 'fda' in which:
         boys = M.read_fda_children(os.path.join(DATA, 'fda-children',
                                                 'gait_hip_knee_boys01-20.csv'))
-        for name, (x, h, k) in boys.items():
+        for name, (x, h, k) in list(boys.items())[:fda]:
             t, a, _ = M.cycle_stream(x, h, k, 1.0, 60, seed=1)
             out.append((f'fda {name}', t, a, 1.0, True))
     if 'schwartz' in which:
@@ -144,6 +144,7 @@ def main(argv=None):
     ap.add_argument('--standing', type=float, default=300.0,
                     help="s of the 'standing' condition (default 300)")
     ap.add_argument('--seed', type=int, default=0)
+    ap.add_argument('--fda', type=int, default=20, help='the first this many fda children')
     ap.add_argument('--bag', default=None, help="a user's recording with stops, replayed "
                     'once (loop off)')
     args = ap.parse_args(argv)
@@ -158,7 +159,7 @@ def main(argv=None):
         table(rows)
         return
     rows = []
-    for name, t, a, stride, held in walks(args.walks.split(',')):
+    for name, t, a, stride, held in walks(args.walks.split(','), args.fda):
         for cond in conds:
             if cond == 'standing' and name != 'GaitPrint' and 'gaitprint' in args.walks:
                 continue  # standing alone: from one walk's pose

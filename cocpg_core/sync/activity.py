@@ -72,7 +72,8 @@ class GaitActivity:
         self._d_rest: Optional[float] = None
         self._pose: Optional[List[Optional[float]]] = None
         self._side = 0
-        self._rest_t0: Optional[float] = None  # stamp from which the wearer was seen resting
+        self._quiet_from: Optional[float] = None  # the wearer quiet since (stamp), or None
+        self._quiet_last = -math.inf  # the last stamp at which the wearer was quiet
         self.from_rest = False  # the last start came after at least REST_SEEN_S of rest
         self.starts = 0  # starts (standing -> walking) seen
         self.stops = 0   # stops (walking -> stopping) seen
@@ -142,7 +143,7 @@ class GaitActivity:
         """Stop as on a rest (at the last pose): the measurements are lost while walking."""
         if self.state in ('walking', 'starting'):
             got = self._to('stopping', t)
-            self._rest_t0 = None  # a rest not seen: counted from the next measurement
+            self._quiet_from = None  # a rest not seen
             return got
         return None
 
@@ -156,9 +157,9 @@ class GaitActivity:
 
     def _to(self, state: str, t: float) -> str:
         if state == 'starting':
-            self.from_rest = self._rest_t0 is not None and t - self._rest_t0 >= REST_SEEN_S
-        elif state in ('standing', 'stopping') and self.state not in ('standing', 'stopping'):
-            self._rest_t0 = t
+            # (The first swing of a start ends the rest a little before the start is seen.)
+            self.from_rest = (self._quiet_from is not None and t - self._quiet_last < 1.0
+                              and self._quiet_last - self._quiet_from >= REST_SEEN_S - QUIET_S)
         if state == 'walking':
             self.starts += 1
         elif state == 'stopping':
@@ -224,10 +225,20 @@ class GaitActivity:
 
     def _step(self, t: float, d: float) -> Optional[str]:
         s = self.state
+        quiet = self._quiet(t)
+        if quiet:
+            if self._quiet_from is None or t - self._quiet_last > 2 * BLOCK_S:
+                self._quiet_from = t  # a new stretch of rest
+            self._quiet_last = t
         if s in ('standing', 'stopping'):
-            if self._rest_t0 is None:
-                self._rest_t0 = t
             self._follow_pose(d)
+            if len(self._blocks) * BLOCK_S < START_WINDOW_S:
+                # Just begun (enabled, or after a gap): the resting level is the middle of
+                # what was seen, and no start before half a second of it.
+                self._d_rest = 0.5 * (max(b[6] for b in self._blocks) + min(
+                    b[5] for b in self._blocks)) if self._blocks else d
+                if len(self._blocks) * BLOCK_S < 0.5:
+                    return None
             if s == 'stopping' and t - self.since >= STOP_S:
                 return self._to('standing', t)
             off = d - self._d_rest
@@ -247,7 +258,7 @@ class GaitActivity:
                 return self._to('standing', t)
             return None
         # walking
-        if self._quiet(t):
+        if quiet:
             # The wearer's pose now: the rest pose from here (the fade starts from the gait).
             self._pose = list(self._y)
             self._d_rest = d

@@ -187,10 +187,11 @@ class PhaseSync:
         knee not measured None) is None with ``rest_pose: standing`` or before one is known.
         """
         act = self.activity
-        # After a start from rest the swing grows once the gait runs at the wearer's phase
-        # (locked in this acquisition), so that it blends into the gait where the wearer is.
-        walking = act.walking and self.state != 'off' and (
-            self._locked_once or not self._start_acq)
+        # After a start from rest the swing grows once the gait runs near the wearer's phase
+        # (re-phased, or within rephase_above), so that it blends in where the wearer is.
+        near = self._locked_once or self._rephased or (
+            self.phase_error is not None and abs(self.phase_error) <= self.config.rephase_above)
+        walking = act.walking and self.state != 'off' and (near or not self._start_acq)
         pose = (act.rest_pose_deg(left=self.event_phase >= 0.25)
                 if self.config.rest_pose == 'measured' else None)
         return walking, act.swing(), pose
