@@ -75,7 +75,9 @@ class GaitGate:
         if not self.walking:
             return 0.0
         gait = self.gait_swing()
-        if self.swing is None or gait is None or gait <= 0.0:
+        if gait is None:
+            return 1.0  # just activated (the sync enabled mid-walk): the gait as it runs
+        if self.swing is None or gait <= 0.0:
             return 0.0
         return min(1.0, self.swing / gait)
 
