@@ -76,7 +76,8 @@ def simulate(replay: Replay, duration: float, sync: bool = True,
     (n, 4 rad, what was replayed, before faults), ``phase``, ``omega`` (Hz), ``f_hat``
     (the adapted frequency, Hz; NaN before the first), ``boost`` (the factor on the
     tracker's beta at the last event, ``PhaseSync.boost``), ``state``
-    (index into ``cocpg_core.sync.STATES``), and ``events`` (rows: time, phase error,
+    (index into ``cocpg_core.sync.STATES`` of ``PhaseSync.report``, as ``~/sync`` has it),
+    ``gain`` (the gait gate's ``g``: 1 the full gait, 0 at rest), and ``events`` (rows: time, phase error,
     frequency estimate).  ``output_map``: default the node's, the harmonic map
     (``MapConfig()``); ``MapConfig(kind='paper')`` for the paper's.
     """
