@@ -32,6 +32,7 @@ class ConfigError(CocpgError, ValueError):
 def sync_config(value: Callable, joint_names: List[str]) -> dict:
     """Validate the sync parameters (``value(name)`` gives each); raise ValueError."""
     cfg = SyncConfig(both_hips=bool(value(SYNC_PREFIX + 'both_hips')),
+                     rest_pose=value(SYNC_PREFIX + 'rest_pose'),
                      **{s.name: float(value(SYNC_PREFIX + s.name)) for s in SYNC_SPECS})
     joint = value(SYNC_PREFIX + 'joint')
     if joint not in joint_names[:2]:

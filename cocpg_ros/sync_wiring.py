@@ -133,6 +133,7 @@ class SyncWiring:
                 self._unlisten()
             self.ps.stop()
             self._commands.post(self._ref.release_omega)
+            self._commands.post(self._ref.release_gate)
             self.node.get_logger().info('sync off: omega returns to its parameter')
         elif not self.enabled and bool(backlog) != (self._sub is not None):
             if backlog:
@@ -205,7 +206,7 @@ class SyncWiring:
 
     def _values(self, raw: bytes, now: float):
         """
-        Return (stamp, driving hip, other hip or None, why refused) of a measurement.
+        Return (stamp, driving hip, other hip or None, knees or None, why refused).
 
         ``why`` is '' for a measurement the sync may take, else the reason it is refused
         (its names against its positions, the joint; cocpg_ros/measurement_gate.py).
@@ -213,19 +214,21 @@ class SyncWiring:
         stamp, names, pos = JointStateReader.read(raw)
         idx = self._index
         if idx is None or idx[0] != names:
-            hips = self.node.joint_names_param()[:2]
-            other = hips[1] if self.joint == hips[0] else hips[0]
+            joints = self.node.joint_names_param()
+            right = self.joint == joints[0]
+            order = (self.joint, joints[1] if right else joints[0],
+                     joints[2] if right else joints[3], joints[3] if right else joints[2])
             listed = JointStateReader.read(raw, decode_names=True)[1]
-            idx = self._index = (names, listed.index(self.joint) if self.joint in listed
-                                 else None, listed.index(other) if other in listed else None,
-                                 listed)
-        missing = '' if idx[1] is not None else (
-            f'no joint {self.joint!r} (sync.joint) among the names {list(idx[3])[:8]}')
-        why = self._gate.shape(len(idx[3]), len(pos), missing, now)
+            idx = self._index = (names, listed) + tuple(
+                listed.index(j) if j in listed else None for j in order)
+        missing = '' if idx[2] is not None else (
+            f'no joint {self.joint!r} (sync.joint) among the names {list(idx[1])[:8]}')
+        why = self._gate.shape(len(idx[1]), len(pos), missing, now)
         if why:
-            return stamp, math.nan, None, why
-        value = pos[idx[1]]
-        return stamp, value, None if idx[2] is None else pos[idx[2]], ''
+            return stamp, math.nan, None, None, why
+        got = [pos[i] if i is not None else None for i in idx[2:]]
+        knees = None if got[2] is None or got[3] is None else (got[2], got[3])
+        return stamp, got[0], got[1], knees, ''
 
     def _take_measurements(self) -> None:
         """Take every measurement that arrived since the last call (the poll timer)."""
@@ -244,24 +247,34 @@ class SyncWiring:
         while True:
             got = take(JointState, True)
             if got is None:
-                return
+                break
             try:
-                stamp, value, other, why = self._values(got[0], now)
+                stamp, value, other, knees, why = self._values(got[0], now)
             except ValueError as e:
                 self._malformed += 1
                 if self._malformed <= 3:
                     self.node.get_logger().warning(f'sync: a measurement on '
                                                    f'{sub.topic_name} could not be read: {e}')
-                stamp, value, other, why = math.nan, math.nan, None, ''
+                stamp, value, other, knees, why = math.nan, math.nan, None, None, ''
             if drop is not None and stamp < drop:
                 continue  # kept while the sync was off, older than sync.backlog
             if why or (math.isfinite(stamp) and self._gate.check(stamp, now)):
                 continue  # refused: the sync runs free as on a dropout (diagnostics say why)
-            self._on_measurement(stamp, value, other, now)
+            self._on_measurement(stamp, value, other, now, knees)
+        self._post_gait_gate()
 
-    def _on_measurement(self, stamp: float, value: float, other, now: float) -> None:
+    def _post_gait_gate(self) -> None:
+        """Hand the wearer's activity to the reference's gait gate (the sample thread)."""
         ps = self.ps
-        steer, events = ps.measure(stamp, value, now, self._ref.omega, other)
+        ps.check_free_run(self._now())
+        walking, swing, pose = ps.gate()
+        self._commands.post(self._ref.set_gate, walking, swing, pose,
+                            1.0 / ps.f_hat if ps.f_hat else None)
+
+    def _on_measurement(self, stamp: float, value: float, other, now: float,
+                        knees=None) -> None:
+        ps = self.ps
+        steer, events = ps.measure(stamp, value, now, self._ref.omega, other, knees)
         if steer is None and not events:
             return
         self._take_history()
@@ -300,7 +313,7 @@ class SyncWiring:
             self._steer(steer)
         # Logged once a fault (its reason), not again as the omega in its text moves.
         warning = self.warning()
-        key = (self.ps.reason, self._gate.reason) if warning else ''
+        key = (self.ps.reason + self.ps.lost_reason, self._gate.reason) if warning else ''
         if warning and key != self._warned:
             self.node.get_logger().warning(warning)
         self._warned = key
@@ -313,7 +326,7 @@ class SyncWiring:
         ev = ps.last_event
         self._msg.data = [float(self._ref.omega), float(ps.f_hat or -1.0),
                           float(ps.phase_error or 0.0), float(ev.time if ev else 0.0),
-                          float(STATES.index(ps.state))]
+                          float(STATES.index(ps.report))]
         self._pub.publish(self._msg)
 
     def warning(self) -> str:
@@ -322,7 +335,10 @@ class SyncWiring:
             return ''
         parts = []
         if self.ps.state == 'free':
-            parts.append(f'sync running free at {self._ref.omega:.3f} Hz: {self.ps.reason}')
+            if self.ps.lost_reason:
+                parts.append(f'sync at rest: {self.ps.lost_reason}')
+            else:
+                parts.append(f'sync running free at {self._ref.omega:.3f} Hz: {self.ps.reason}')
         refused = self._gate.warning(self._now())
         if refused:
             parts.append(f'sync: {refused}')
@@ -331,7 +347,11 @@ class SyncWiring:
     def diagnostics(self) -> Dict[str, str]:
         """Return the sync's diagnostics key/values."""
         ps = self.ps
-        out = {'sync_enabled': str(self.enabled), 'sync_state': ps.state,
+        out = {'sync_enabled': str(self.enabled), 'sync_state': ps.report,
+               'sync_activity': ps.activity.state,
+               'sync_gait_gain': f'{self._ref.gate.g:.3f}' if self._ref.gate.active else '-',
+               'sync_rest_pose': ps.config.rest_pose, 'sync_starts': str(ps.activity.starts),
+               'sync_stops': str(ps.activity.stops),
                'sync_joint': self.joint, 'sync_both_hips': str(ps.config.both_hips),
                'sync_frequency_estimate_hz': f'{ps.f_hat:.4f}' if ps.f_hat else '-',
                'sync_phase_error': f'{ps.phase_error:+.4f}' if ps.phase_error is not None
