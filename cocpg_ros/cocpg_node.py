@@ -25,28 +25,25 @@ work as ``cocpg_node`` (run_node) does.
 import math
 import sys
 import time
-from typing import List, Optional
+from typing import Optional
 
-from cocpg_core.limits import widenings
-from cocpg_core.reference import (DEFAULT_LIMITS, DEFAULT_STANDING_POSE, JOINTS,  # noqa: F401
-                                  Limits, Reference)
+from cocpg_core.reference import Reference
 from cocpg_ros import packed, params_file, trajectory
-from cocpg_ros.calibration import CalibrationCancelled, Calibrations
+from cocpg_ros.calibration import Calibrations
 from cocpg_ros.fixed_rate import FixedRateLoop, GIL_SWITCH_INTERVAL_S, run_node
 from cocpg_ros.handoff import Handoff, HandoffTimeout
 from cocpg_ros.log_outlet import LogOutlet
-from cocpg_ros.node_config import ConfigError, validate
-from cocpg_ros.node_params import (check_array, MAX_PULSE, names, NODE_NAME,  # noqa: F401
-                                   NODE_PARAMS, ordered, PARAMS)
+from cocpg_ros.node_config import ConfigError
+from cocpg_ros.node_diagnostics import NodeDiagnostics
+from cocpg_ros.node_parameters import NodeParameters
+from cocpg_ros.node_params import names, NODE_NAME, ordered, PARAMS
 from cocpg_ros.params_file import ParamsFileError
 from cocpg_ros.priority_lane import PriorityLane
-from cocpg_ros.ros_params import declare_table, guard_parameter_services
+from cocpg_ros.ros_params import guard_parameter_services
 from cocpg_ros.start_pose import StartPose
 from cocpg_ros.sync_wiring import SyncWiring
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import SetParametersResult
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_parameters, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -65,25 +62,13 @@ SHUTDOWN_REST_POSE = 1e-5
 SHUTDOWN_REST_SPEED = 1e-3
 
 
-# start_pose and allow_widening_limits are rows of the table; both read-only:
-# they decide what may happen live, so nothing live may change them.
-LIMIT_NAMES = ('position_limits', 'max_velocity', 'max_acceleration')
 START_ALIGN_S = 0.5  # s: how long a start may wait for the latest measurement to arrive
 START_SLACK_NS = 100_000  # ns: stamp jitter allowed in that wait
 STANDING_TOLERANCE = 1e-9  # rad: the output is at the standing pose (and 1e-6 rad/s: still)
 SHUTDOWN_POLL_S = 0.1  # longest wait of shutdown_done() for the sample thread's answer (s)
 
 
-def _as_doubles(param: Parameter) -> Parameter:
-    """Turn a whole number sent to a double parameter into a double (ros2 param set x 2)."""
-    if param.type_ == Parameter.Type.INTEGER:
-        return Parameter(param.name, Parameter.Type.DOUBLE, float(param.value))
-    if param.type_ == Parameter.Type.INTEGER_ARRAY:
-        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in param.value])
-    return param
-
-
-class CocpgNode(Node):
+class CocpgNode(NodeParameters, NodeDiagnostics, Node):
     """The COCPG generator node; ``**kwargs`` go to ``rclpy.node.Node``."""
 
     # A managed (lifecycle) node publishes only while active (cocpg_ros/lifecycle_node.py).
@@ -192,126 +177,6 @@ class CocpgNode(Node):
         return outlet if outlet is not None else super().get_logger()
 
     # -- parameters ------------------------------------------------------------------------
-
-    def _accept_integer_overrides(self):
-        # rclpy rejects a whole number given for a double parameter at declaration ("expected
-        # DOUBLE got INTEGER"); a params file with "omega: 1" deserves better.  The overrides
-        # live in Node._parameter_overrides (rclpy 7, Jazzy).
-        overrides = getattr(self, '_parameter_overrides', None)
-        if isinstance(overrides, dict):
-            for name in list(overrides):
-                if name in self._double_names | self._array_names:
-                    overrides[name] = _as_doubles(overrides[name])
-
-    def _declare(self):
-        # Every parameter, with its descriptor, from the one table (cocpg_ros/node_params.py).
-        declare_table(self, NODE_PARAMS)
-
-    def _check_overrides(self):
-        overrides = getattr(self, '_parameter_overrides', {}) or {}
-        unknown = sorted(n for n in overrides if not self.has_parameter(n)
-                         and not n.startswith('qos_overrides.'))
-        if unknown:
-            raise ConfigError(f'unknown parameter(s) for node {NODE_NAME!r}: '
-                              f'{", ".join(unknown)}; known: '
-                              f'{", ".join(sorted(self._parameters))}')
-        names = self.get_parameter('joint_names').value
-        if len(names) != 4 or len(set(names)) != 4 or not all(names):
-            raise ConfigError(f'joint_names needs 4 distinct non-empty names, got {names!r}')
-
-    def _config_from(self, changes: dict) -> dict:
-        """Validate the parameters with ``changes`` applied; return what the node uses."""
-        def value(name):
-            return changes[name] if name in changes else self.get_parameter(name).value
-
-        # One validation for the node and cocpg simulate (cocpg_ros/node_config.py).
-        return validate(value, self.joint_names_param(), self._calibrate, changes,
-                        cancelled=(CalibrationCancelled,),
-                        departure=self._departure())
-
-    def _departure(self):
-        """Return the knobs' departure accepted last (None while the node is being built)."""
-        accepted = getattr(self, '_accepted', None)
-        return None if accepted is None else accepted['output_map'].departure
-
-    def joint_names_param(self) -> List[str]:
-        """Return the (read-only) joint names."""
-        return list(self.get_parameter('joint_names').value)
-
-    def _calibrate(self, shape) -> None:
-        """
-        Make sure the locked cycle of ``shape`` is known (0.1 s to 8 s for a new shape).
-
-        In the worker process once the node runs (cocpg_ros/calibration.py: done in this
-        process it would hold the GIL and delay the sample thread by milliseconds), here
-        before.  A stop cancels it (CalibrationCancelled).
-        """
-        sampler = getattr(self, '_sampler', None)
-        self._calibrations.ensure(shape, in_worker=sampler is not None and sampler.running)
-
-    def _pre_set(self, parameters: List[Parameter]) -> List[Parameter]:
-        return [_as_doubles(p) if p.name in self._double_names | self._array_names else p
-                for p in parameters]
-
-    def _on_set(self, parameters: List[Parameter]) -> SetParametersResult:
-        changes = {}
-        for p in parameters:
-            if p.name in self._array_names and p.type_ != Parameter.Type.DOUBLE_ARRAY:
-                return SetParametersResult(successful=False, reason=(
-                    f'{p.name} must be an array of doubles, got {p.type_.name}'))
-            if p.name in self._double_names and not math.isfinite(float(p.value)):
-                return SetParametersResult(successful=False, reason=f'{p.name} must be finite')
-            changes[p.name] = p.value
-        try:
-            self._pending = self._config_from(changes)
-        except ConfigError as e:
-            self._pending = None
-            return SetParametersResult(successful=False, reason=str(e))
-        wider = self._widened(changes, self._pending['limits'])
-        if wider:
-            self._pending = None
-            return SetParametersResult(successful=False, reason=wider)
-        return SetParametersResult(successful=True)
-
-    def _widened(self, changes: dict, limits) -> str:
-        """Return why ``limits`` may not replace those in force live ('' if they may)."""
-        if not any(n in changes for n in LIMIT_NAMES):
-            return ''
-        if self.get_parameter('allow_widening_limits').value:
-            return ''
-        wider = widenings(self._accepted['limits'], limits)
-        if not wider:
-            return ''
-        return ('live changes may only narrow the limits: ' + '; '.join(wider) + '. Widening '
-                'needs a restart with a params file (or allow_widening_limits: true at start, '
-                'for bench work)')
-
-    def _post_set(self, parameters: List[Parameter]) -> None:
-        cfg, self._pending = self._pending, None
-        if cfg is None:
-            return
-        # Accepted: the sample thread applies it before its next sample; the answer of the
-        # set call waits for that (a command posted, not called: an accepted change is never
-        # taken back).
-        self._accepted = cfg
-        applied = self._commands.post(self._apply_config, cfg)
-        self._sync.apply(cfg['sync'])
-        # One line per burst of changes (a tuning script may set hundreds a second).
-        self._outlet.burst('parameters changed', {p.name: p.value for p in parameters})
-        if not applied.wait(self._commands.timeout_s):
-            self.get_logger().warning('the sample thread has not applied the parameters yet')
-
-    def _apply_config(self, cfg: dict) -> None:
-        """Apply a validated configuration to the reference (the sample thread)."""
-        ref = self._ref
-        ref.limits = cfg['limits']
-        ref.standing_pose = tuple(cfg['standing_pose'])
-        ref.set_transition_time(cfg['transition_time'])
-        ref.set_params(cfg['params'])
-        ref.set_output_map(cfg['output_map'])
-        self._perturbation = cfg['perturbation']
-
-    # -- the hand-off to the sample thread (cocpg_ros/handoff.py) --------------------------
 
     def _loop_running(self) -> bool:
         return self._sampler is not None and self._sampler.alive
@@ -687,68 +552,6 @@ class CocpgNode(Node):
     def _listening(self) -> bool:
         """Return whether the start pose's measurements are needed now."""
         return self._want_publishing and not self._publishing
-
-    def _publish_diagnostics(self):
-        self._start.listen(self._listening())
-        loop_level, loop_problems, loop_values = self._sampler.health()
-        try:  # one consistent snapshot, taken by the sample thread between two samples
-            st = self._commands.call(self._ref.status)
-        except HandoffTimeout as e:
-            self._publish_loop_error(f'no status: {e}', loop_values)
-            return
-        lim, lim_prev = st['limit_events'], self._limit_events_seen
-        self._limit_events_seen = lim
-
-        warnings = []
-        if lim - lim_prev:
-            warnings.append(f'output limits acted in {lim - lim_prev} samples')
-        sync_warning = self._sync.warning()
-        if sync_warning:
-            warnings.append(sync_warning)
-        level = DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
-        message = '; '.join(warnings) or ('generating' if st['enabled'] else
-                                          'standing (disabled)')
-        if st['fault']:
-            level, message = DiagnosticStatus.ERROR, f'holding last safe reference: {st["fault"]}'
-        if loop_level == DiagnosticStatus.ERROR:
-            level, message = loop_level, '; '.join(loop_problems)
-        elif loop_problems:
-            level = max(level, loop_level)
-            message = '; '.join([message] + loop_problems)
-        if not self._publishing:  # not started, waiting or inactive
-            if self._start_problem:
-                level, message = DiagnosticStatus.ERROR, f'not publishing: {self._start_problem}'
-            else:
-                message = f'not publishing: {self._why_not_publishing()}'
-        status = DiagnosticStatus(level=level, name=f'{self.get_name()}: reference generator',
-                                  message=message, hardware_id=self.get_fully_qualified_name())
-        values = dict(loop_values)
-        values.update({
-            'limit_events': str(lim), 'limit_events_last_period': str(lim - lim_prev),
-            'limits_active': ','.join(j for j, a in zip(JOINTS, st['limit_active']) if a) or '-',
-            'integrator_guard_events': str(st['guard_events']),
-            'integrator_faults': str(st['integrator_faults']),
-            'enabled': str(st['enabled']), 'in_transition': str(st['in_transition']),
-            'omega_hz': f'{st["omega"]:.4f}', 'phase': f'{st["phase"]:.3f}',
-            'publishing': str(self._publishing), 'start_pose': self._start.mode,
-            'braking': ','.join(j for j, b in zip(JOINTS, st['braking']) if b) or '-',
-            'commands_taken': str(self._commands.applied),
-            'command_errors': str(self._commands.failed),
-        })
-        values.update(self._sync.diagnostics())
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        self._publish_status(status)
-
-    def _publish_loop_error(self, message: str, values: dict) -> None:
-        self._publish_status(DiagnosticStatus(
-            level=DiagnosticStatus.ERROR, name=f'{self.get_name()}: reference generator',
-            message=message, hardware_id=self.get_fully_qualified_name(),
-            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
-
-    def _publish_status(self, status) -> None:
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self._pub_diag.publish(arr)
 
 
 def main(args=None):
