@@ -172,7 +172,8 @@ class CocpgNode(Node):
                         packed.float64_array(len(self.joint_names)))
         # The sample loop (its statistics are read by the diagnostics timer); it takes the
         # executor's commands after each wake-up's samples.
-        # Lean: it wakes once per preview message and moves the reference on in a batch.
+        # Lean: it wakes once per preview message and moves the reference on in a batch;
+        # it takes the commands after every batch, so that a stop never waits for a catch-up.
         # Snapshots and checks do not change the reference: the preview need not fork again.
         self._commands.read_only.update((self._ref.status, self._at_rest, self._standing_now))
         self._sampler = FixedRateLoop(self, self._preview.message_rate_hz if lean else
@@ -180,7 +181,7 @@ class CocpgNode(Node):
                                       self._publish_batch if lean else self._publish_sample,
                                       'cocpg_loop',
                                       int(self.get_parameter('realtime_priority').value),
-                                      between=self._commands.drain)
+                                      between=self._commands.drain, between_each=lean)
         self._limit_events_seen = 0  # limit events at the last diagnostics
         self._fault_logged = False
         self._pool = None

@@ -107,12 +107,17 @@ class FixedRateLoop:
     ``between()``, if given, runs on the loop's thread after each wake-up's samples, before
     it sleeps to the next (on sim time after every poll, due samples or not): where
     cocpg_node's sample thread takes the executor's commands (cocpg_ros/handoff.py), in the
-    time left before the next deadline rather than before a sample goes out.
+    time left before the next deadline rather than before a sample goes out.  With
+    ``between_each`` it runs after every emitted sample instead, also within a catch-up: for
+    an ``emit`` that does a lot (a lean batch), so that a command such as a stop waits for at
+    most one ``emit``, never for the whole catch-up of a late wake-up.
     """
 
     def __init__(self, node, rate_hz: int, emit: Callable[[int], None], name: str,
-                 realtime_priority: int = 0, between: Optional[Callable[[], None]] = None):
+                 realtime_priority: int = 0, between: Optional[Callable[[], None]] = None,
+                 between_each: bool = False):
         self.node = node
+        self.between_each = bool(between_each)
         self.rate_hz = int(rate_hz)
         self.emit = emit
         self.between = between
@@ -260,15 +265,24 @@ class FixedRateLoop:
                     if self.errors <= 3:
                         self.node.get_logger().error(f'a sample failed: {e!r}')
                 k += 1
-            if self.between is not None:
-                try:
-                    self.between()
-                except Exception as e:  # noqa: B902 - as for a sample
-                    if not self.node.context.ok() or not self.running:
-                        return
-                    self.errors += 1
-                    if self.errors <= 3:
-                        self.node.get_logger().error(f'between samples: {e!r}')
+                if self.between_each and not self._run_between():
+                    return
+            if (due <= 0 or not self.between_each) and not self._run_between():
+                return
+
+    def _run_between(self) -> bool:
+        """Run ``between()`` if there is one; return False if the loop is to end."""
+        if self.between is None:
+            return True
+        try:
+            self.between()
+        except Exception as e:  # noqa: B902 - as for a sample
+            if not self.node.context.ok() or not self.running:
+                return False
+            self.errors += 1
+            if self.errors <= 3:
+                self.node.get_logger().error(f'between samples: {e!r}')
+        return True
 
 
 def spin(node, until: Optional[Callable[[], bool]] = None) -> None:

@@ -96,3 +96,31 @@ def test_sleep_until_never_wakes_early():
         deadline = time.time_ns() + 300_000
         fixed_rate.sleep_until_ns(deadline)
         assert time.time_ns() >= deadline
+
+
+def _catch_up_events(node, between_each):
+    """Run a 100 Hz loop whose first emit stalls 60 ms; return the order of emits and hooks."""
+    events = []
+
+    def emit(stamp_ns):
+        events.append('emit')
+        if events.count('emit') == 1:
+            time.sleep(0.06)  # the next wake-up finds about 6 samples due: a catch-up
+
+    loop = FixedRateLoop(node, 100, emit, 'between_test', between=lambda: events.append('cmd'),
+                         between_each=between_each)
+    loop.start()
+    time.sleep(0.5)
+    loop.stop()
+    return events
+
+
+def test_between_each_takes_commands_within_a_catch_up(node):
+    # A lean batch loop takes a command (a stop) after every emit: it waits for at most one
+    # emit, never for the whole catch-up of a late wake-up.
+    events = _catch_up_events(node, between_each=True)
+    assert events.count('emit') >= 20
+    assert all(a != b for a, b in zip(events, events[1:])), events  # strictly alternating
+    # Without it the hook runs once per wake-up: after all the samples of the catch-up.
+    events = _catch_up_events(node, between_each=False)
+    assert any(a == b == 'emit' for a, b in zip(events, events[1:])), events
