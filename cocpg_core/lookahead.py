@@ -154,6 +154,12 @@ class LookAhead:
         self.extend(k)
         return self._buf[k - 1]
 
+    def window(self, n: int) -> List[Sample]:
+        """Return the next ``n`` samples after the last one (1 to n), as a list; extends."""
+        self.extend(n)
+        buf = self._buf
+        return list(buf) if len(buf) == n else [buf[i] for i in range(n)]
+
     def before_current(self) -> Optional[Sample]:
         """Return the sample before the reference's last one (None if not known)."""
         return self.previous

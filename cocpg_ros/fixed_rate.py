@@ -265,6 +265,8 @@ class FixedRateLoop:
                     if self.errors <= 3:
                         self.node.get_logger().error(f'a sample failed: {e!r}')
                 k += 1
+                if not self.running:
+                    return  # stop() asked: not after the rest of a catch-up
                 if self.between_each and not self._run_between():
                     return
             if (due <= 0 or not self.between_each) and not self._run_between():

@@ -93,6 +93,9 @@ class Packed:
             packer = struct.Struct(f'{self._order}iI')
             self._stamp = (self._find(raw, packer.pack(_SEC, _NSEC), 'stamp'), packer)
         self.names = tuple(probes)
+        # (pack_into, offset) per run, in the order of ``runs``: for :meth:`pack_runs`.
+        self._ordered = tuple((self._offsets[name][1].pack_into, self._offsets[name][0])
+                              for name in self.names)
 
     @staticmethod
     def _find(raw: bytes, pattern: bytes, what: str) -> int:
@@ -111,6 +114,25 @@ class Packed:
         for name, v in values.items():
             at, packer = offsets[name]
             packer.pack_into(buf, at, *v)
+        return bytes(buf)
+
+
+    def pack_runs(self, stamp_ns: int, values) -> bytes:
+        """
+        :meth:`pack` with the runs' values as one sequence, in the order the runs were given.
+
+        For a message with many runs (a JointTrajectory): no keyword dictionary to build and
+        look up.  ``values`` must hold exactly one entry per run.
+        """
+        ordered = self._ordered
+        if len(values) != len(ordered):
+            raise ValueError(f'{len(values)} runs of values for a template of {len(ordered)}')
+        buf = self._buf
+        if self._stamp is not None:
+            at, packer = self._stamp
+            packer.pack_into(buf, at, *divmod(stamp_ns, 1_000_000_000))
+        for (pack_into, at), v in zip(ordered, values):
+            pack_into(buf, at, *v)
         return bytes(buf)
 
 

@@ -171,26 +171,25 @@ class Preview:
     def points_now(self):
         """Return the preview's points: ``[(position, velocity, acceleration), ...]``."""
         look, step, dt = self.look, self.step_ticks, self.dt
-        look.extend(self.horizon_ticks + 1)
+        # seq[k + 1] is the sample k after the last one (k = 0: the last one itself), seq[k]
+        # the one before it: the central difference of each point needs both neighbours.
+        current = look.current
+        seq = [look.before_current() or current, current] + look.window(self.horizon_ticks + 1)
         lim = self.ref.limits
         out = []
-        prev = look.before_current() or look.current
         for i in range(self.points):
             k = i * step
-            at = look.ahead(k)
-            before = prev if k == 0 else look.ahead(k - 1)
-            after = look.ahead(k + 1)
-            out.append((at.position, at.velocity, accelerations(before, at, after, dt, lim)))
+            at = seq[k + 1]
+            out.append((at.position, at.velocity,
+                        accelerations(seq[k], at, seq[k + 2], dt, lim)))
         return out
 
     def publish(self, stamp_ns: int) -> None:
         """Publish the preview whose first point is the sample stamped ``stamp_ns``."""
         if self._pub is None or self.look.current is None:
             return
-        values = {}
-        for i, (p, v, a) in enumerate(self.points_now()):
-            values[f'p{i}'] = p
-            values[f'v{i}'] = v
-            values[f'a{i}'] = a
-        self._pub.publish(self._packed.pack(stamp_ns, **values))
+        values = []  # p, v, a of each point: the order of packed_trajectory's runs
+        for point in self.points_now():
+            values.extend(point)
+        self._pub.publish(self._packed.pack_runs(stamp_ns, values))
         self.published += 1
