@@ -760,4 +760,5 @@ def main(args=None):
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    from cocpg_ros.stop_signals import exit_now
+    exit_now(main())  # the node has stopped: no finalization to wait for

@@ -18,7 +18,6 @@ message naming the file and what is wrong (exit status 1).
 import bisect
 import math
 import os
-import sys
 import threading
 
 from cocpg_ros import packed
@@ -316,4 +315,5 @@ def main(args=None):
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    from cocpg_ros.stop_signals import exit_now
+    exit_now(main())  # the node has stopped: no finalization to wait for

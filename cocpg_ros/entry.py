@@ -13,6 +13,11 @@ entry point installs its own.  Each process also takes the shipped Fast DDS prof
 
 import importlib
 
+from cocpg_ros.stop_signals import exit_now
+
+# The processes of run_node (cocpg_ros/fixed_rate.py): they end at once when it returns.
+RUN_NODE_MODULES = ('cocpg_ros.cocpg_node', 'cocpg_ros.lifecycle_node', 'cocpg_ros.daq_node')
+
 
 def _run(module: str) -> int:
     from cocpg_ros import dds_profile
@@ -31,7 +36,10 @@ def _run(module: str) -> int:
         early.ignore_from_now()
         return 0
     early.restore()
-    return main()
+    status = main()
+    if module in RUN_NODE_MODULES:
+        exit_now(status)  # the node has stopped: no finalization to wait for
+    return status
 
 
 def cocpg_node() -> int:

@@ -29,7 +29,6 @@ naming the value), as it stops ``cocpg_node``: so the unconfigured node always h
 parameters.
 """
 
-import sys
 
 from cocpg_ros.cocpg_node import CocpgNode, ConfigError
 from cocpg_ros.fixed_rate import run_node
@@ -154,4 +153,5 @@ def main(args=None):
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    from cocpg_ros.stop_signals import exit_now
+    exit_now(main())  # the node has stopped: no finalization to wait for

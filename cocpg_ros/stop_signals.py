@@ -18,7 +18,9 @@ signal_handler_options=SignalHandlerOptions.NO)`` and install :class:`StopSignal
   during a long start-up does not wait for it.
 """
 
+import os
 import signal
+import sys
 import time
 from typing import Optional
 
@@ -81,3 +83,21 @@ class StopSignals:
             self.forced = True
         if self.interruptible:
             raise StopRequested(self.name)
+
+
+def exit_now(status) -> None:
+    """
+    End the process with ``status`` (None: 0) at once, after flushing stdout and stderr.
+
+    For a node's process once its stop is over (node destroyed, rclpy shut down): the
+    interpreter's finalization that would follow (atexit handlers, module teardown, the DDS
+    participant's destructors) was seen to hang on the loaded machine with the GIL held, in
+    about one stop in ten, until ``ros2 launch`` escalated to SIGTERM; nothing is left there
+    to wait for.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):  # closed or replaced
+            pass
+    os._exit(int(status or 0))

@@ -17,8 +17,8 @@ published: the sample thread wakes once per preview message, moves the reference
 samples of that interval in one batch (each computed once: the reference takes over the
 look-ahead's state) and publishes the preview and, with ``publish_forward_command``, the
 last sample on ``~/commands``.  The reference, the limiter, the fault hold and every
-transition (the blend to standing of a stop) are the same; commands are taken between two
-batches, so a stop starts within one message interval.
+transition (the blend to standing of a stop) are the same; commands are taken after every
+batch, also within a catch-up, so a stop starts within one message interval.
 
 The message goes out pre-serialized (cocpg_ros/packed.py), the points' numbers rewritten in
 place.
