@@ -22,7 +22,6 @@ No ROS here (cocpg_core).
 """
 
 from collections import deque
-import math
 from typing import Deque, Dict, List, NamedTuple, Optional, Tuple
 
 from .blend import _Fade, OmegaSteer, Ramps, SourceBlend
@@ -224,10 +223,10 @@ def accelerations(before: Sample, at: Sample, after: Sample, dt: float,
     mean is too, and a braking into narrowed limits is clipped to the bound in force).
     """
     out = []
-    for j, (v0, v1, amax) in enumerate(zip(before.velocity, after.velocity,
-                                           limits.max_acceleration)):
-        a = (v1 - v0) / (2.0 * dt)
-        if not math.isfinite(a):
+    two_dt = 2.0 * dt
+    for v0, v1, amax in zip(before.velocity, after.velocity, limits.max_acceleration):
+        a = (v1 - v0) / two_dt
+        if a - a != 0.0:  # NaN or an infinity (a - a is NaN for both)
             a = 0.0
         out.append(amax if a > amax else (-amax if a < -amax else a))
     return tuple(out)
