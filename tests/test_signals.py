@@ -197,3 +197,20 @@ def test_a_node_on_sim_time_without_clock_says_what_it_waits_for_once():
     assert err.count('waiting for /clock') == 1, err
     assert 'use_sim_time is true' in err and '0 publisher(s) on /clock' in err
     assert waited < 3.0  # nothing was published, so there is nothing to blend
+
+
+def test_exit_now_flushes_and_skips_the_finalization():
+    # A node's process ends at once after its stop: what it printed is out, and nothing of
+    # the interpreter's finalization (atexit handlers, where a stop was seen to hang) runs.
+    code = ("import atexit, sys, time\n"
+            "from cocpg_ros.stop_signals import exit_now\n"
+            "atexit.register(lambda: time.sleep(30))\n"
+            "print('stopped', end='')\n"
+            "sys.stderr.write('to stderr')\n"
+            "exit_now(3)\n")
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=20, env=dict(os.environ, PYTHONPATH=ROOT))
+    assert time.monotonic() - t0 < 15.0  # the atexit handler's 30 s sleep never ran
+    assert out.returncode == 3
+    assert out.stdout == 'stopped' and out.stderr == 'to stderr'
