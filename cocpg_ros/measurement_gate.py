@@ -20,7 +20,7 @@ A JointState on ``/daq/joint_states`` is refused, with the reason, when
 Stamps that go back (a DAQ restarted) pass: the estimator counts a clock reset, and the
 gate measures the new stream afresh.  A refused measurement is not given to the estimator:
 the sync runs free as on a dropout
-(cocpg_core/sync.py), and /diagnostics says why (:meth:`MeasurementGate.warning`).
+(cocpg_core/sync/), and /diagnostics says why (:meth:`MeasurementGate.warning`).
 """
 
 from collections import deque

@@ -2,7 +2,7 @@
 Sync with the wearer: lock the generator's stride frequency and phase to the measured hips.
 
 Pure Python, no ROS, so that it runs offline on the recordings and in tests exactly as in
-the node (docs/NODE.md, "Sync with the wearer").  Designed for wearers whose hip maxima are
+the node (docs/SYNC.md).  Designed for wearers whose hip maxima are
 flat, doubled or noisy and whose strides vary in time; the hips only (heel contacts stay out,
 so that they remain an independent check).
 
