@@ -45,7 +45,6 @@ writes the figure of the first run of ``--png-condition``.
 """
 
 import argparse
-import dataclasses
 import os
 import shutil
 import subprocess
@@ -57,6 +56,7 @@ import time
 from bench_common import child_env, ROOT, stop
 
 from cocpg_core import sim as M
+from cocpg_core.sync.config import sync_overrides
 import numpy as np
 
 CONFIG = os.path.join(ROOT, 'config', 'cocpg.yaml')
@@ -302,24 +302,6 @@ def run_node(rec, cond, bag, speed, duration, params, code):
             'load': os.getloadavg()[0], 'launch_s': t0 - t_launch}
 
 
-def sync_overrides(ros_parameters: dict, config_class) -> dict:
-    """
-    Return the ``sync.*`` values of a params file that the simulator's SyncConfig takes.
-
-    ``ros_parameters``: the file's ``ros__parameters``; ``config_class``: the SyncConfig.
-    As the node takes them: written flat (``sync.phase_gain: 0.6``) or nested (``sync:
-    {phase_gain: 0.6}``).
-    """
-    rp = ros_parameters
-    nested = rp.get('sync') if isinstance(rp.get('sync'), dict) else {}
-    out = {}
-    for f in dataclasses.fields(config_class):
-        v = rp.get('sync.' + f.name, nested.get(f.name))
-        if v is not None:
-            out[f.name] = v if isinstance(v, bool) else float(v)
-    return out
-
-
 def run_offline(cond, duration, params_file, code, output_map='harmonic'):
     """Run the same through cocpg_core/sim (no ROS), from ``--code`` if given."""
     sim = other_simulator(code) if code else M
@@ -443,6 +425,18 @@ def heldout(n, duration, output_map='harmonic'):
     return rows
 
 
+def write_bags(args, names, recording) -> int:
+    """Write each condition (and seed) as a bag into ``args.write_bags``; print the paths."""
+    os.makedirs(args.write_bags, exist_ok=True)
+    for name in names:
+        random = any(k in M.CONDITIONS[name] for k in ('jitter', 'noise'))
+        for sd in [args.seed + j for j in range(args.seeds if random else 1)]:
+            cond = Condition(name, recording, M.CONDITIONS[name], args.speed, sd)
+            path, speed = cond.bag(args.write_bags, args.bag)
+            print(f'{name}: {path} (replay speed {speed:g})', flush=True)
+    return 0
+
+
 def main():
     """Run the conditions; print the table."""
     if '--rest' in sys.argv[1:]:
@@ -473,6 +467,10 @@ def main():
                          '--seed, --seed + 1, ...), a run each; default 1')
     ap.add_argument('--conditions', default=None, help='comma-separated subset of: '
                     + ', '.join(M.CONDITIONS).replace('%', '%%'))
+    ap.add_argument('--write-bags', metavar='DIR', default=None,
+                    help='only write the degraded recordings of the conditions (each seed) '
+                    'as bags into DIR, for a replay of your own (daq_node bag:=...), and '
+                    'stop; a bag already there is kept')
     args = ap.parse_args()
     if not args.speed > 0.0:
         ap.error(f'--speed must be > 0, got {args.speed}')
@@ -491,6 +489,8 @@ def main():
     for n in names:
         if n not in M.CONDITIONS:
             ap.error(f'unknown condition {n!r}; known: {", ".join(M.CONDITIONS)}')
+    if args.write_bags:
+        return write_bags(args, names, recording)
     rec = None if args.offline else Recorder()
     folder = tempfile.mkdtemp(prefix='bench_sync_')
     rows = []

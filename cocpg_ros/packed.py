@@ -116,7 +116,6 @@ class Packed:
             packer.pack_into(buf, at, *v)
         return bytes(buf)
 
-
     def pack_runs(self, stamp_ns: int, values) -> bytes:
         """
         :meth:`pack` with the runs' values as one sequence, in the order the runs were given.

@@ -34,9 +34,5 @@ def pytest_configure(config):
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    """Mark tests/test_sync.py's slow tests; check every collected test's marks (before -m)."""
-    for item in items:
-        if (os.path.basename(str(item.fspath)) == 'test_sync.py'
-                and item.originalname in markers.SLOW_IN_TEST_SYNC):
-            item.add_marker(pytest.mark.slow)
+    """Check every collected test's marks (before -m deselects any)."""
     markers.report_unmarked(config, items)

@@ -4,7 +4,6 @@ import os
 import re
 
 import pytest
-from support.markers import SLOW_IN_TEST_SYNC
 from support.paths import ROOT
 
 pytest_plugins = ['pytester']
@@ -21,12 +20,6 @@ def suite(pytester):
     with open(os.path.join(ROOT, 'pytest.ini'), encoding='utf-8') as f:
         pytester.makeini(f.read().replace('testpaths = tests', ''))
     return pytester
-
-
-def test_every_slow_test_named_for_test_sync_is_a_test_of_it():
-    with open(os.path.join(ROOT, 'tests', 'test_sync.py'), encoding='utf-8') as f:
-        defined = set(re.findall(r'^def (test_\w+)', f.read(), flags=re.M))
-    assert SLOW_IN_TEST_SYNC <= defined, SLOW_IN_TEST_SYNC - defined
 
 
 def test_a_test_that_can_start_processes_without_a_mark_is_a_collection_error(suite):

@@ -210,12 +210,12 @@ def test_a_node_on_sim_time_without_clock_says_what_it_waits_for_once():
 def test_exit_now_flushes_and_skips_the_finalization():
     # A node's process ends at once after its stop: what it printed is out, and nothing of
     # the interpreter's finalization (atexit handlers, where a stop was seen to hang) runs.
-    code = ("import atexit, sys, time\n"
-            "from cocpg_ros.stop_signals import exit_now\n"
-            "atexit.register(lambda: time.sleep(30))\n"
-            "print('stopped', end='')\n"
-            "sys.stderr.write('to stderr')\n"
-            "exit_now(3)\n")
+    code = ('import atexit, sys, time\n'
+            'from cocpg_ros.stop_signals import exit_now\n'
+            'atexit.register(lambda: time.sleep(30))\n'
+            'print("stopped", end="")\n'
+            'sys.stderr.write("to stderr")\n'
+            'exit_now(3)\n')
     t0 = time.monotonic()
     out = subprocess.run([sys.executable, '-c', code], cwd=ROOT, capture_output=True,
                          text=True, timeout=20, env=dict(os.environ, PYTHONPATH=ROOT))

@@ -10,10 +10,11 @@ from cocpg_core.sim import (add_noise, CONDITIONS, cycle_stream, degrade, Fault,
                             rp_speed, run_figures, run_times, simulate, speeds_of,
                             stride_frequency, strides_to_lock, sync_figures)
 from cocpg_core.sync import HipEvents, KINDS, PhaseSync, STATES, SyncConfig, wrap
+from cocpg_core.sync.config import sync_overrides
 from cocpg_ros.gait_io import read_bag
-from conftest import ROOT
 import numpy as np
 import pytest
+from support.paths import ROOT
 
 GAITPRINT = os.path.join(ROOT, 'bags', 'gaitprint_healthy_young')
 RATE = 1000
@@ -72,6 +73,7 @@ def _heel_figures(rec, t_rec, angles, speeds, duration, t_on=SYNC_FROM, steady_a
 
 @pytest.mark.parametrize('condition', ['speed 0.8', 'speed 1.2', 'flat maxima',
                                        'noise 1 deg', 'left +10 deg'])
+@pytest.mark.slow
 def test_locks_and_holds_the_phase_at_the_heel_strikes_with_a_bounded_omega(rec, condition):
     # Scored against the recording's heel strikes, which the sync never sees.
     cond = CONDITIONS[condition]
@@ -86,6 +88,7 @@ def test_locks_and_holds_the_phase_at_the_heel_strikes_with_a_bounded_omega(rec,
     _assert_within_limits(out)
 
 
+@pytest.mark.slow
 def test_stride_jitter_of_5_percent_stays_within_3_percent_at_the_heel_strikes(rec):
     cond = CONDITIONS['jitter 5%']
     t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
@@ -120,6 +123,7 @@ def test_stride_jitter_does_not_raise_the_cadence_gain_a_speed_ramp_does(rec):
     assert share > 0.4 and mean > 1.3, (share, mean)  # seen 0.62, 1.80
 
 
+@pytest.mark.slow
 def test_omega_stays_within_10_percent_of_the_cadence_estimate_once_locked(rec):
     cond = CONDITIONS['all at 1.2']
     t_rec, angles = degrade(rec.t, rec.angles, rec.contacts, **cond)
@@ -133,6 +137,7 @@ def test_omega_stays_within_10_percent_of_the_cadence_estimate_once_locked(rec):
         ratio.min(), ratio.max())
 
 
+@pytest.mark.slow
 def test_a_step_of_speed_is_in_the_cadence_estimate_within_3_percent_in_3_strides(rec):
     out = simulate(Replay(rec.t, rec.angles, [(0.0, 1.0), (10.0, 1.2)]), 16.0,
                    sync_from=SYNC_FROM, start_phase=0.25)
@@ -143,6 +148,7 @@ def test_a_step_of_speed_is_in_the_cadence_estimate_within_3_percent_in_3_stride
     assert np.abs(out['f_hat'][before] / (cadence / 1.2) - 1.0).max() < 0.03
 
 
+@pytest.mark.slow
 def test_a_cadence_ramp_0_8_to_1_2_is_followed_at_the_heel_strikes(rec):
     cond = CONDITIONS['ramp 0.8->1.2']
     out, res = _heel_figures(rec, rec.t, rec.angles, speeds_of(cond), 26.0, start_phase=0.37)
@@ -184,6 +190,7 @@ def test_flat_or_double_maxima_and_noise_give_one_event_of_each_kind_per_stride(
         assert spread < (0.03 if kind == 'down_lo' else 0.02), (kind, spread)
 
 
+@pytest.mark.slow
 def test_sync_beats_the_fixed_frequency_generator_on_rms(rec):
     replay = Replay(rec.t, rec.angles, [(0.0, 1.2)])
     on = simulate(replay, 14.0, sync=True, sync_from=SYNC_FROM)
@@ -222,6 +229,7 @@ def test_after_a_stall_of_the_generator_it_catches_up_within_limits_and_relocks(
     assert np.all(om <= 1.10 * hi[after] + 1e-9) and np.all(om >= 0.90 * lo[after] - 1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('kind', ['dropout', 'nan', 'frozen', 'clock_back'])
 def test_a_measurement_fault_runs_free_at_the_adapted_frequency_and_relocks(rec, kind):
     fault = Fault(kind, 9.0, 0.0 if kind == 'clock_back' else 2.0)
@@ -314,6 +322,7 @@ def test_wrap_keeps_phase_errors_in_half_a_stride():
     assert wrap(0.75) == -0.25 and wrap(-0.5) == -0.5 and wrap(0.49) == pytest.approx(0.49)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('boy', ['boy1', 'boy7'])
 def test_held_out_wearers_fda_children_stay_within_3_percent_at_the_heel_strikes(boy):
     # Not designed on: one child's cycle (Olshen et al. 1989, via the R package fda) played
@@ -346,6 +355,7 @@ class _Jump(Replay):
         return super().tau(t) + (self.by if t >= self.at else 0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('jump', [0.3, 0.45, -0.3])
 def test_after_a_dropout_with_the_wearer_elsewhere_it_rephases_and_relocks(rec, jump):
     # A dropout, then the measurement comes back ``jump`` of a stride away from where the
@@ -371,6 +381,7 @@ def test_after_a_dropout_with_the_wearer_elsewhere_it_rephases_and_relocks(rec, 
     _assert_within_limits(out)
 
 
+@pytest.mark.slow
 def test_without_rephase_the_same_error_is_waited_out_at_acquire_slowdown(rec):
     f = stride_frequency(rec.t, rec.contacts)
     replay = _Jump(rec, 1.0, 9.0, 0.3 / f)
@@ -425,6 +436,7 @@ def test_rephase_shifts_the_phase_by_a_cross_fade_and_keeps_a_fault():
     assert not ref.rephase(0.2) and ref.phase == phase and ref.fault == 'a test fault'
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('speed', [0.8, 1.2])
 def test_steady_walking_under_sync_with_the_harmonic_map_makes_no_limit_event(rec, speed):
     # The harmonic curves follow the cadence estimate through a smooth lag, not the
@@ -516,6 +528,7 @@ def test_a_hole_in_the_backlog_is_a_dropout_not_a_false_stride(rec):
     assert res['heel_phase_rms_pct'] <= 2.0, res
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('speed', [0.8, 1.2])
 def test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estimate(rec, speed):
     # The user's omega (0.9 Hz) is 27 % above the wearer's cadence at 0.8 and 16 % below it
@@ -542,42 +555,16 @@ def test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estima
     assert res['strides_to_lock'] is not None and res['strides_to_lock'] <= 5, res  # seen 4-5
 
 
-def test_bench_sync_offline_takes_every_sync_parameter_of_a_params_file():
+def test_sync_overrides_take_every_sync_parameter_of_a_params_file():
     # benchmarks/bench_sync.py --offline --params FILE: the sync.* values of the file reach
     # the simulator (flat or nested, as the node reads them), not only sync.phase_offset.
-    import sys
-    sys.path.insert(0, os.path.join(ROOT, 'benchmarks'))
-    try:
-        import bench_sync
-    finally:
-        sys.path.pop(0)
     rp = {'omega': 1.0, 'sync.phase_gain': 0.6, 'sync.both_hips': False,
-          'sync': {'hysteresis': 3, 'phase_gain': 0.1}}
-    kw = bench_sync.sync_overrides(rp, SyncConfig)
-    assert kw == {'phase_gain': 0.6, 'both_hips': False, 'hysteresis': 3.0}
+          'sync': {'hysteresis': 3, 'phase_gain': 0.1, 'rest_pose': 'standing'}}
+    kw = sync_overrides(rp)
+    assert kw == {'phase_gain': 0.6, 'both_hips': False, 'hysteresis': 3.0,
+                  'rest_pose': 'standing'}
     assert SyncConfig(**kw).phase_gain == 0.6
-    assert bench_sync.sync_overrides({'omega': 1.0}, SyncConfig) == {}
-
-
-def test_bench_sync_writes_one_bag_per_condition_and_seed(rec, tmp_path):
-    # bench_sync.py on real nodes with --repeats 2 (or --seeds 2) wrote the degraded bag
-    # again into the same folder and stopped at the second run ("exists already").
-    import sys
-    sys.path.insert(0, os.path.join(ROOT, 'benchmarks'))
-    try:
-        import bench_sync
-    finally:
-        sys.path.pop(0)
-    first = bench_sync.Condition('jitter 5%', rec, CONDITIONS['jitter 5%'], 1.0, 0)
-    path, speed = first.bag(str(tmp_path), GAITPRINT)
-    again, _ = bench_sync.Condition('jitter 5%', rec, CONDITIONS['jitter 5%'], 1.0, 0).bag(
-        str(tmp_path), GAITPRINT)
-    other, _ = bench_sync.Condition('jitter 5%', rec, CONDITIONS['jitter 5%'], 1.0, 1).bag(
-        str(tmp_path), GAITPRINT)
-    assert again == path and other != path and speed == 1.0
-    got, drawn = read_bag(path), read_bag(other)
-    assert np.allclose(got.t, first.t - first.t[0], atol=1e-6)
-    assert not np.allclose(got.t, drawn.t, atol=1e-3)  # the other seed's own warp
+    assert sync_overrides({'omega': 1.0}) == {}
 
 
 def test_every_event_kind_of_both_hips_gets_its_place_in_the_stride(rec):

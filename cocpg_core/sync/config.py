@@ -124,3 +124,20 @@ class SyncConfig:
         if not self.omega_min < self.omega_max:
             raise ValueError(f'sync.omega_min ({self.omega_min:g} Hz) must be below '
                              f'sync.omega_max ({self.omega_max:g} Hz)')
+
+
+def sync_overrides(ros_parameters: dict, config_class=SyncConfig) -> dict:
+    """
+    Return the ``sync.*`` values of a params file's ``ros__parameters`` for ``config_class``.
+
+    As the node takes them: written flat (``sync.phase_gain: 0.6``) or nested (``sync:
+    {phase_gain: 0.6}``); numbers as floats, true/false and names as they are.
+    """
+    rp = ros_parameters
+    nested = rp.get('sync') if isinstance(rp.get('sync'), dict) else {}
+    out = {}
+    for f in fields(config_class):
+        v = rp.get('sync.' + f.name, nested.get(f.name))
+        if v is not None:
+            out[f.name] = v if isinstance(v, (bool, str)) else float(v)
+    return out

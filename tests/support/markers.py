@@ -32,22 +32,7 @@ SUPPORT = os.path.dirname(os.path.abspath(__file__))
 _STARTS = re.compile(r'^\s*(import|from)\s+(subprocess|multiprocessing)\b'
                      r'|\bos\.(fork|forkpty|system|posix_spawnp?|spawn\w*|exec\w*)\s*\(',
                      flags=re.M)
-# tests/test_sync.py carries no marks of its own: its slow tests (closed-loop simulations,
-# 1-7 s each) are marked by name (tests/conftest.py).
-SLOW_IN_TEST_SYNC = frozenset({
-    'test_locks_and_holds_the_phase_at_the_heel_strikes_with_a_bounded_omega',
-    'test_a_measurement_fault_runs_free_at_the_adapted_frequency_and_relocks',
-    'test_after_a_dropout_with_the_wearer_elsewhere_it_rephases_and_relocks',
-    'test_held_out_wearers_fda_children_stay_within_3_percent_at_the_heel_strikes',
-    'test_steady_walking_under_sync_with_the_harmonic_map_makes_no_limit_event',
-    'test_a_cadence_ramp_0_8_to_1_2_is_followed_at_the_heel_strikes',
-    'test_sync_beats_the_fixed_frequency_generator_on_rms',
-    'test_stride_jitter_of_5_percent_stays_within_3_percent_at_the_heel_strikes',
-    'test_omega_stays_within_10_percent_of_the_cadence_estimate_once_locked',
-    'test_without_rephase_the_same_error_is_waited_out_at_acquire_slowdown',
-    'test_a_step_of_speed_is_in_the_cadence_estimate_within_3_percent_in_3_strides',
-    'test_enabling_at_a_wrong_omega_stays_within_10_percent_of_the_cadence_estimate',
-})
+
 # The audit events of a process start (https://docs.python.org/3/library/audit_events.html).
 SPAWN_EVENTS = frozenset({'subprocess.Popen', 'os.fork', 'os.forkpty', 'os.posix_spawn',
                           'os.exec', 'os.spawn', 'os.system'})
