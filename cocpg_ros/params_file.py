@@ -152,9 +152,22 @@ def _read_yaml(path: str):
     except UnicodeDecodeError as e:
         raise ParamsFileError(f'{path}: not UTF-8 text (byte {e.start})') from None
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_ParamsLoader)  # noqa: S506 - a safe loader, below
     except yaml.YAMLError as e:
-        raise ParamsFileError(f'{path}: {_problem(e)}') from None
+        raise ParamsFileError(f'{path}: {_problem(e)}') from e
+
+
+class _ParamsLoader(yaml.SafeLoader):
+    """
+    YAML's safe loader, plus the tuples of the files ``ros2 launch`` writes.
+
+    launch_ros writes a node's ``parameters=[{...}]`` into a temporary params file with
+    ``yaml.dump``, whose arrays are ``!!python/tuple``; rcl reads them as arrays, so do we.
+    """
+
+
+_ParamsLoader.add_constructor('tag:yaml.org,2002:python/tuple',
+                              lambda loader, node: loader.construct_sequence(node))
 
 
 def _check_values(path: str, key: str, params: dict, prefix: str = '') -> None:

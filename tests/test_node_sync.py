@@ -169,7 +169,10 @@ def test_dropout_nan_frozen_and_clock_reset_run_free_then_relock_without_jump(be
     probe.wait_for(lambda: _last_diag(bench)[2].get('sync_state') == 'free', 3.0,
                    'diagnostics reporting the free run')
     level, message, _ = _last_diag(bench)
-    assert level == b'\x01' and 'running free' in message
+    # Free for sync.free_run_s after the last measurement, then at rest (the wearer may
+    # have stopped when the data went): WARN either way, saying which.
+    assert level == b'\x01' and ('running free' in message or 'sync at rest' in message), (
+        message)
     pub = probe.node.create_publisher(JointState, '/daq/joint_states', 10)
 
     def send(value, stamp_ns):
