@@ -57,14 +57,7 @@ def _replay(bag, duration):
                             '--params-file', CONFIG, '-p', 'sync.enabled:=true'], env=env,
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        rec.reset()
-        rec.recording = True
-        t_end = time.monotonic() + 30.0
-        while not (len(rec.data['ref']) > 500 and len(rec.data['meas']) > 500):
-            if time.monotonic() > t_end:
-                raise RuntimeError('the nodes did not start publishing')
-            time.sleep(0.05)
-        t0 = rec.restart_daq()
+        t0 = rec.begin()
         while time.time() - t0 < duration + 1.0:
             time.sleep(0.05)
     finally:

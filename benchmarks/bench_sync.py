@@ -146,6 +146,21 @@ class Recorder:
         if not res.successful:
             raise RuntimeError(f'{node_name} refused {name}={value}: {res.reason}')
 
+    def begin(self, timeout=30.0):
+        """
+        Record from now once both streams flow, then restart the replay.
+
+        Return the stamp (s) of the replay's first sample: recording time 0.
+        """
+        self.reset()
+        self.recording = True
+        t_end = time.monotonic() + timeout
+        while not (len(self.data['ref']) > 500 and len(self.data['meas']) > 500):
+            if time.monotonic() > t_end:
+                raise RuntimeError('the nodes did not start publishing')
+            time.sleep(0.05)
+        return self.restart_daq()
+
     def restart_daq(self, timeout=20.0):
         """Call the DAQ's ~/restart; return the stamp (s) of the replay's first sample."""
         from std_srvs.srv import Trigger
@@ -264,14 +279,7 @@ def run_node(rec, cond, bag, speed, duration, params, code):
                            + gen_args, env=env, stdout=subprocess.DEVNULL,
                            stderr=subprocess.PIPE, text=True)
     try:
-        rec.reset()
-        rec.recording = True
-        t_end = time.monotonic() + 30.0
-        while not (len(rec.data['ref']) > 500 and len(rec.data['meas']) > 500):
-            if time.monotonic() > t_end:
-                raise RuntimeError('the nodes did not start publishing')
-            time.sleep(0.05)
-        t0 = rec.restart_daq()  # recording time 0 is shown at this stamp
+        t0 = rec.begin()  # recording time 0 is shown at this stamp
         t_on = None
         while time.time() - t0 < duration:
             if t_on is None and time.time() - t0 >= ENABLE_AT:
