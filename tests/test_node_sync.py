@@ -204,11 +204,16 @@ def test_dropout_nan_frozen_and_clock_reset_run_free_then_relock_without_jump(be
     probe.wait_for(lambda: len([1 for t, _ in probe.snapshot(bench['rec']['meas'])
                                 if t > t_mono]) > 100, 20.0, 'the DAQ again')
     t_back = time.time()
-    # 8 s: about 7 strides at speed 1, so that a re-lock at the 5th still has strides after
-    # it to be judged on (with 6 s, one CI run had only 4 events before the end, the last at
-    # 5 %, and could not say).
-    time.sleep(8.0)
-    lock, errs = _lock_after(bench, t_back, t_mono)
+    # The loss outlasted sync.free_run_s, so the reference came to rest and starts again with
+    # the wearer, as after a stop: its first strides back have no hip maximum of their own
+    # (the phase errors there are NaN). Judged from its first hip maximum back on: re-locked
+    # within 5 strides. 10 s: about 9 strides at speed 1, so that a re-lock at the 5th still
+    # has strides after it to be judged on.
+    time.sleep(10.0)
+    _, errs = _lock_after(bench, t_back, t_mono)
+    walking = np.flatnonzero(np.isfinite(errs))
+    assert len(walking), np.round(100 * errs)
+    lock = strides_to_lock(errs[walking[0]:])
     assert lock is not None and lock <= 5, np.round(100 * errs)
     assert _last_sync(bench)[4] == LOCKED
     _assert_no_jump(bench)
